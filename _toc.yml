@@ -16,4 +16,5 @@ parts:
       - file: book/09_summary
   - caption: Back matter
     chapters:
+      - file: book/10_appendix
       - file: book/references

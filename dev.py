@@ -8,7 +8,8 @@
     python3 dev.py test -- -m "not browser" -x   # anything after "--" goes to pytest
 
 Each command creates ``.venv`` next to this file on first use and installs
-``requirements.txt`` into it (again only when that file changes), so the
+``requirements.txt`` and ``requirements-bench.txt`` (the peers the appendix
+compares against) into it (again only when those files change), so the
 only thing a fresh machine needs is Python 3.11.
 """
 from __future__ import annotations
@@ -25,6 +26,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PY = BIN / "python"
+REQUIREMENTS = ("requirements.txt", "requirements-bench.txt")
 TEST_TIMEOUT_S = 1200  # per test, setup included (the browser test builds the quick book)
 
 
@@ -46,7 +48,7 @@ def ensure_venv() -> None:
         print(f"warning: robocal is pinned for Python 3.11, this is {sys.version.split()[0]}")
     if not PY.exists():
         run([sys.executable, "-m", "venv", VENV])
-    req = (ROOT / "requirements.txt").read_bytes() + (ROOT / "pyproject.toml").read_bytes()
+    req = b"".join((ROOT / name).read_bytes() for name in REQUIREMENTS + ("pyproject.toml",))
     stamp = VENV / ".robocal-installed"
     digest = hashlib.sha256(req).hexdigest()
     if stamp.exists() and stamp.read_text() == digest:
@@ -54,6 +56,8 @@ def ensure_venv() -> None:
     pip = [PY, "-m", "pip", "install", "-q", "--disable-pip-version-check",
            "--progress-bar", "off"]
     run([*pip, "-r", ROOT / "requirements.txt"])
+    # the peers of the appendix's comparisons, constrained so nothing replaces a pin (torch above all)
+    run([*pip, "-r", ROOT / "requirements-bench.txt", "-c", ROOT / "requirements.txt"])
     run([*pip, "--no-deps", "-e", ROOT])
     stamp.write_text(digest)
 

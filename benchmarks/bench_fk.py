@@ -3,25 +3,14 @@
 Prints full poses per second (and flange positions per second) measured in
 one run, and the ratios against a plain Python loop over poses that
 multiplies the Eq. 5 link matrices one pose at a time.  Goal: >= 4 M full
-poses/s for the batched form.  Run: ``python benchmarks/bench_fk.py``.
+poses/s for the batched form.  Against the peer packages (roboticstoolbox, pytorch-kinematics) see
+``bench_peers_fk.py``.  Run: ``python benchmarks/bench_fk.py``.
 """
-import time
-
 import numpy as np
 
 from robocal import (fk_tables, fk_tables_positions, joint_angles, kr6r900, mdh_transform,
                      random_errors, sample_joints)
-
-
-def best_rate(fn, count, repeat=5):
-    """Poses per second of ``fn`` (best of ``repeat`` runs)."""
-    fn()  # warm-up
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return count / min(times)
+from robocal.bench import best_rate
 
 
 def loop_fk(robot, q):
@@ -45,14 +34,14 @@ def main():
     assert np.allclose(ref, robot.fk(q_loop[:50]), atol=1e-9)
 
     rates = {
-        "per-pose python loop": best_rate(lambda: loop_fk(robot, q_loop), len(q_loop), 2),
+        "per-pose python loop": best_rate(lambda: loop_fk(robot, q_loop), len(q_loop), repeat=2),
         "robot.fk, 200k poses (full 4x4)": best_rate(lambda: robot.fk(q), len(q)),
         "fk_tables, 30 tables x 1000 poses (full)":
             best_rate(lambda: fk_tables(robot, tables, q_pop), 30 * len(q_pop)),
         "fk_tables_positions, 30 x 1000 (positions)":
             best_rate(lambda: fk_tables_positions(robot, tables, q_pop), 30 * len(q_pop)),
         "fk_tables_positions, 30 x 10 (GA on 10 poses)":
-            best_rate(lambda: fk_tables_positions(robot, tables, q_pop[:10]), 300, 50),
+            best_rate(lambda: fk_tables_positions(robot, tables, q_pop[:10]), 300, repeat=50),
     }
     base = rates["per-pose python loop"]
     print(f"{'form':48s} {'poses/s':>12s} {'x loop':>8s}")

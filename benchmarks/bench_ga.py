@@ -3,42 +3,32 @@
 For 10, 100 and 1000 training poses (tracker noise 0.018 mm) the GA
 (population 30) and ``scipy.optimize.differential_evolution`` run on the
 same objective; each generation the best individual is scored on 1000
-noise-free test poses.  "Table 1 accuracy" is the paper's after-calibration
-MSE read as mm^2 per axis (5.06e-4, 2.04e-4, 1.34e-4), i.e. a test
-``mse_axis`` at or below it.  Prints seconds and the speed-up against the
-paper's minutes (366, 134, 490).  Goal: <= 10 s each.
+noise-free test poses (the data of :func:`robocal.bench.race_problem`).
+"Table 1 accuracy" is the paper's after-calibration MSE read as mm^2 per axis
+(5.06e-4, 2.04e-4, 1.34e-4), i.e. a test ``mse_axis`` at or below it.  Prints
+seconds and the speed-up against the paper's minutes (366, 134, 490).
+Goal: <= 10 s each.  The race against CMA-ES and DEAP is ``bench_peers_ga.py``.
 Run: ``python benchmarks/bench_ga.py [max_seconds]``.
 """
 import sys
 
-import numpy as np
+from robocal import calibrate
+from robocal.bench import PAPER_TABLE1, race_from, race_problem, race_target
 
-from robocal import calibrate, kr6r900, make_dataset, random_errors
-
-PAPER = {10: (5.06e-4, 366), 100: (2.04e-4, 134), 1000: (1.34e-4, 490)}  # MSE, minutes
-
-
-def time_to(res, level_mm2):
-    """Seconds until the validation MSE (mm^2, distance) first fell to ``level``."""
-    hit = np.flatnonzero(res.history["val_mse"] <= level_mm2)
-    return float(res.history["seconds"][hit[0]]) if hit.size else None
+PAPER_MINUTES = {10: 366, 100: 134, 1000: 490}
 
 
 def main(max_seconds=30.0):
-    robot = kr6r900()
-    true = robot.with_errors(random_errors(robot, rng=1))
-    test = make_dataset(robot, true, 1000, rng=3, noise=0.0)
-    val = dict(q_val=test.q, measured_val=test.measured_position)
     print(f"{'poses':>5s} {'paper min':>9s} {'method':>6s} {'seconds':>8s} "
           f"{'x paper':>9s} {'final test mse_axis':>20s}")
-    for n, (paper_mse, paper_min) in PAPER.items():
-        train = make_dataset(robot, true, n, rng=n, noise=0.018)
-        for method, opts in (("ga", {}), ("de", {}), ("lm", {})):
-            if method != "lm":
-                opts = dict(max_seconds=max_seconds, rng=0)
-            res = calibrate(robot, train.q, train.measured_position, method=method,
-                            **val, **opts)
-            t = time_to(res, 3 * paper_mse)
+    for n, paper_min in PAPER_MINUTES.items():
+        p = race_problem(n)
+        assert race_target(n) == 3 * PAPER_TABLE1[n]
+        for method in ("ga", "de", "lm"):
+            opts = {} if method == "lm" else dict(max_seconds=max_seconds, rng=0)
+            res = calibrate(p.robot, p.q, p.target, method=method, q_val=p.q_val,
+                            measured_val=p.target_val, **opts)
+            t = race_from(method, res.history, race_target(n)).time_to_target
             shown = f"{t:8.2f}" if t is not None else "   never"
             ratio = f"{paper_min * 60 / t:9.0f}" if t else "        -"
             print(f"{n:5d} {paper_min:9d} {method:>6s} {shown} {ratio} "

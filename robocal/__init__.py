@@ -47,6 +47,8 @@ from .nn_batch import BatchedNetworks, batch_key, train_batched, train_sequentia
 from .nn_search import (SearchResult, SearchSpace, config_seed, search_networks,
                         split_validation)
 # --- hybrid ---
+from .joint_maps import (JointMap, fit_joint_map, joint_error, joint_map_design,
+                         select_harmonics)
 from .calibration_hybrid import (HYBRID_CONFIG, HybridCalibrationResult, fit_hybrid,
                                  reregister_base)
 # --- beyond the paper ---
@@ -55,6 +57,10 @@ from .nongeometric import (GRAVITY, KR6_MASSES, Trajectories, backlash_offsets,
                            make_compliant_dataset, make_trajectories, motion_signs, random_walk)
 from .sequence import SequenceModel, direction_features, fit_sequence, sequence_windows
 from .uncertainty import GaussianProcess, coverage, ensemble_spread, fit_gp, rbf_kernel
+
+# --- performance against peers (appendix) ---
+from . import bench
+from .bench import fk_rates, optimiser_race, peer_available, training_speedup
 
 # --- notebook widgets ---
 from .widgets import figure_png, figure_widget

@@ -2,10 +2,12 @@
 
 The ``"hybrid"`` method of :func:`robocal.calibrate` first identifies the MDH
 table errors by Levenberg-Marquardt (:func:`robocal.calibration_methods.fit_lm`,
-after the base and tool frames when ``base=tool="estimate"``), then trains the
-network of :mod:`robocal.calibration_nn` on the residual the LM model leaves:
-``P_m - P_LM(q)``. The prediction is ``P_LM(q) + net(q)`` in the measurement
-frame. The network inputs default to sin/cos of the joints that move the
+after the base and tool frames when ``base=tool="estimate"``), then fits a
+joint error map to what LM leaves (:mod:`robocal.joint_maps`: each joint's
+angle error as a Fourier series of its own angle; ``harmonics=0`` skips it),
+then trains the network of :mod:`robocal.calibration_nn` on the rest:
+``P_m - P_map(q)``. The prediction is ``P_map(q) + net(q)`` in the measurement
+frame, with ``P_map(q) = P_LM(q + dq(q))``. The network inputs default to sin/cos of the joints that move the
 flange (``inputs="joints"``), the best of the feature sets on the real UR10.
 
 :func:`reregister_base` moves a finished calibration into a new measurement
@@ -25,6 +27,7 @@ from .calibration_methods import Problem, fit_lm
 from .calibration_nn import NetworkConfig, NNCalibrationResult, fit_nn
 from .compensation import compensate
 from .frames import apply_frames, kabsch
+from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .kinematics import SerialRobot, check_joints
 
 #: Network of the hybrid method unless ``config`` or config fields are given.
@@ -33,6 +36,7 @@ from .kinematics import SerialRobot, check_joints
 HYBRID_CONFIG = NetworkConfig(hidden=(64, 64, 64), epochs=300, learning_rate=3e-3,
                               decay_steps=5000)
 LM_OPTIONS = ("max_nfev", "tol", "refine")
+MAP_OPTIONS = ("harmonics", "ridge")
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,7 +56,9 @@ class HybridCalibrationResult:
         The LM step's result.
     network : NNCalibrationResult
         The residual network (its ``robot`` is the LM robot of the training
-        frame; its ``predict`` is the hybrid prediction in that frame).
+        frame; its ``predict`` adds the network to that robot's ``fk``).
+    joint_map : JointMap or None
+        The joint error map between the two steps (None with ``harmonics=0``).
     frame : (4, 4) array
         Rigid transform from the training measurement frame to this result's
         (identity unless :func:`reregister_base` moved it), mm.
@@ -69,6 +75,7 @@ class HybridCalibrationResult:
     nominal: SerialRobot
     parametric: object = field(repr=False)
     network: NNCalibrationResult = field(repr=False)
+    joint_map: JointMap | None = field(repr=False)
     frame: np.ndarray = field(repr=False)
     history: dict = field(repr=False)
     seconds: float
@@ -79,19 +86,36 @@ class HybridCalibrationResult:
         """Final training MSE of the hybrid prediction, mm^2."""
         return float(self.history["train_mse"][-1])
 
+    def _map_shift(self, flat) -> np.ndarray:
+        """What the joint map adds to the LM robot, (N, 3) mm, training frame."""
+        if self.joint_map is None:
+            return np.zeros((len(flat), 3))
+        lm = self.network.robot
+        return self.joint_map.predict(lm, flat) - lm.fk(flat)[:, :3, 3]
+
     def residual(self, q) -> np.ndarray:
-        """The network's correction, q (..., n) rad -> (..., 3) mm, in this frame."""
+        """Joint map + network correction of the LM model, q (..., n) rad -> (..., 3) mm,
+        in this frame."""
         q = check_joints(q, self.robot.n_joints)
         flat = q.reshape(-1, self.robot.n_joints)
         lm = self.network.robot.fk(flat)[:, :3, 3]
-        r = (self.network.predict(flat) - lm) @ self.frame[:3, :3].T
+        r = (self.network.predict(flat) - lm + self._map_shift(flat)) @ self.frame[:3, :3].T
         return r.reshape(q.shape[:-1] + (3,))
 
-    def predict(self, q) -> np.ndarray:
-        """LM prediction + network residual: q (..., n) rad -> (..., 3) mm."""
+    def predict_map(self, q) -> np.ndarray:
+        """LM + joint map, without the network: q (..., n) rad -> (..., 3) mm, this frame."""
         q = check_joints(q, self.robot.n_joints)
         flat = q.reshape(-1, self.robot.n_joints)
-        p = self.network.predict(flat) @ self.frame[:3, :3].T + self.frame[:3, 3]
+        p = self.network.robot.fk(flat)[:, :3, 3] + self._map_shift(flat)
+        p = p @ self.frame[:3, :3].T + self.frame[:3, 3]
+        return p.reshape(q.shape[:-1] + (3,))
+
+    def predict(self, q) -> np.ndarray:
+        """LM prediction + joint map + network: q (..., n) rad -> (..., 3) mm."""
+        q = check_joints(q, self.robot.n_joints)
+        flat = q.reshape(-1, self.robot.n_joints)
+        p = self.network.predict(flat) + self._map_shift(flat)
+        p = p @ self.frame[:3, :3].T + self.frame[:3, 3]
         return p.reshape(q.shape[:-1] + (3,))
 
     def compensate(self, q_nominal, targets=None, **options) -> np.ndarray:
@@ -103,7 +127,25 @@ class HybridCalibrationResult:
 
 def _split_options(options: dict) -> tuple:
     lm = {k: options.pop(k) for k in LM_OPTIONS if k in options}
-    return lm, options
+    jm = {k: options.pop(k) for k in MAP_OPTIONS if k in options}
+    return lm, jm, options
+
+
+def _joint_map(problem: Problem, robot: SerialRobot, harmonics="auto", ridge=RIDGE):
+    """Fit the joint map on the LM robot; the problem with the map's shift taken out."""
+    if isinstance(harmonics, str) and harmonics == "auto":
+        harmonics = select_harmonics(robot, problem.q, problem.target, ridge=ridge)
+    if harmonics == 0:
+        return None, dataclasses.replace(problem, robot=robot)
+    jmap = fit_joint_map(robot, problem.q, problem.target, harmonics, ridge)
+
+    def shift(q):
+        return jmap.predict(robot, q) - robot.fk(q)[:, :3, 3]
+
+    val = {} if problem.q_val is None else {
+        "target_val": problem.target_val - shift(problem.q_val)}
+    return jmap, dataclasses.replace(problem, robot=robot,
+                                     target=problem.target - shift(problem.q), **val)
 
 
 def _parametric(problem: Problem, fit, seconds: float):
@@ -129,7 +171,9 @@ def fit_hybrid(problem: Problem, rng=None, inputs="joints", config=None, num_thr
         Network inputs (:func:`robocal.nn_features`, of the LM robot).
     config : NetworkConfig, optional
         Defaults to :data:`HYBRID_CONFIG`; ``**options`` override its fields.
-        ``max_nfev``, ``tol`` and ``refine`` go to the LM step.
+        ``max_nfev``, ``tol`` and ``refine`` go to the LM step; ``harmonics``
+        (default ``"auto"``: :func:`robocal.joint_maps.select_harmonics`; 0 = no map) and
+        ``ridge`` to :func:`robocal.fit_joint_map`.
     num_threads : int
         Torch threads while training.
 
@@ -138,18 +182,19 @@ def fit_hybrid(problem: Problem, rng=None, inputs="joints", config=None, num_thr
     HybridCalibrationResult
     """
     t0 = time.perf_counter()
-    lm_opts, nn_opts = _split_options(dict(options))
+    lm_opts, map_opts, nn_opts = _split_options(dict(options))
     fit = fit_lm(problem, None, **lm_opts)
     parametric = _parametric(problem, fit, time.perf_counter() - t0)
-    lm_problem = dataclasses.replace(problem, robot=parametric.robot)
+    jmap, lm_problem = _joint_map(problem, parametric.robot, **map_opts)
     net = fit_nn(lm_problem, rng, inputs=inputs, target="residual",
                  config=HYBRID_CONFIG if config is None else config,
                  num_threads=num_threads, **nn_opts)
     history = dict(net.history)
     history["lm_train_mse"] = np.array([parametric.train_mse])
-    info = {"lm": parametric.info, "nn": net.info, "inputs": inputs}
+    info = {"lm": parametric.info, "nn": net.info, "inputs": inputs,
+            "harmonics": 0 if jmap is None else jmap.harmonics}
     return HybridCalibrationResult("hybrid", parametric.robot, problem.robot, parametric, net,
-                                   np.eye(4), history, time.perf_counter() - t0, info)
+                                   jmap, np.eye(4), history, time.perf_counter() - t0, info)
 
 
 def reregister_base(result, q, measured):

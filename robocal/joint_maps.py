@@ -1,0 +1,197 @@
+"""Joint error maps: a per-joint Fourier series of the joint-angle error.
+
+A geometric model (the MDH table) gives every joint one constant angle
+error. Real joints also err by an amount that changes with their own angle
+(eccentric encoders and gears, transmission errors, cable forces). A joint
+error map models that as
+
+    dq_j(q_j) = sum_{h=1..H} a_jh sin(h q_j) + b_jh cos(h q_j)          (rad)
+
+for every joint ``j``, so the robot reaches ``fk(q + dq(q))`` when it is
+commanded ``q``. Because ``dq`` is small, the coefficients come from a few
+Gauss-Newton steps of least squares on the residual of the geometric model,
+
+    P_m - fk(q) ~ J_q(q) dq(q),
+
+with the position rows ``J_q`` of the joint Jacobian (mm/rad) and a small
+ridge term. Over a joint range shorter than a turn the harmonics act as a
+fine 1-D basis of the error curve (harmonic ``h`` has a period of 360/h
+degrees). The ``"hybrid"`` calibration fits one between its LM step and its
+network. Units: millimetres and radians.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .compensation import joint_jacobian
+from .kinematics import SerialRobot, as_real_array, check_joints, check_millimetres
+
+#: Most harmonics fitted (fewer on small data, :func:`max_harmonics`).
+HARMONICS = 32
+#: Harmonics tried by :func:`select_harmonics`.
+CANDIDATES = (2, 4, 8, 16, 24, 32)
+#: Default ridge weight, relative to the mean diagonal of the normal equations.
+RIDGE = 1e-2
+
+
+@dataclass(frozen=True, eq=False)
+class JointMap:
+    """A fitted joint error map.
+
+    Attributes
+    ----------
+    coefficients : (n, H, 2) array
+        ``a_jh`` (sin) and ``b_jh`` (cos) per joint and harmonic, rad.
+    """
+
+    coefficients: np.ndarray
+
+    @property
+    def harmonics(self) -> int:
+        """Number of harmonics H."""
+        return int(self.coefficients.shape[1])
+
+    def offsets(self, q) -> np.ndarray:
+        """Joint-angle errors dq(q): q (..., n) rad -> (..., n) rad."""
+        q = check_joints(q, self.coefficients.shape[0])
+        return joint_error(self.coefficients, q)
+
+    def predict(self, robot: SerialRobot, q) -> np.ndarray:
+        """Positions the robot reaches with this map: q (..., n) rad -> (..., 3) mm."""
+        q = check_joints(q, robot.n_joints)
+        return robot.fk(q + joint_error(self.coefficients, q))[..., :3, 3]
+
+
+def joint_error(coefficients, q) -> np.ndarray:
+    """The map's equation: dq_j = sum_h a_jh sin(h q_j) + b_jh cos(h q_j).
+
+    coefficients (n, H, 2) rad, q (..., n) rad -> (..., n) rad.
+
+    >>> c = np.zeros((2, 3, 2)); c[0, 1, 0] = 1e-3      # 1 mrad * sin(2 q_1)
+    >>> joint_error(c, np.array([np.pi / 4, 0.0]))
+    array([0.001, 0.   ])
+    """
+    c = np.asarray(coefficients, dtype=float)
+    hq = np.arange(1, c.shape[1] + 1) * np.asarray(q, dtype=float)[..., None]
+    return (np.sin(hq) * c[:, :, 0] + np.cos(hq) * c[:, :, 1]).sum(axis=-1)
+
+
+def joint_map_design(robot: SerialRobot, q, harmonics: int) -> np.ndarray:
+    """Linearised effect of every map coefficient on the position: (N, 3, n * H * 2) mm/rad.
+
+    Column ``(j, h, k)`` (in that order, matching ``JointMap.coefficients``)
+    is ``J_q[:, :, j] * sin(h q_j)`` for k = 0 and ``* cos(h q_j)`` for k = 1.
+
+    >>> from robocal import kr6r900
+    >>> joint_map_design(kr6r900(), np.zeros((4, 6)), 2).shape
+    (4, 3, 24)
+    """
+    q = check_joints(q, robot.n_joints)
+    return _design_at(robot, q, q, harmonics)
+
+
+def _design_at(robot, q, q_real, harmonics) -> np.ndarray:
+    """The design with the Jacobian at the reached joints ``q_real`` (Gauss-Newton steps)."""
+    Jq = joint_jacobian(robot, q_real)[..., :3, :]                   # (N, 3, n)
+    hq = np.arange(1, harmonics + 1) * q[..., None]                  # (N, n, H)
+    basis = np.stack([np.sin(hq), np.cos(hq)], axis=-1)              # (N, n, H, 2)
+    cols = Jq[:, :, :, None, None] * basis[:, None]                  # (N, 3, n, H, 2)
+    return cols.reshape(len(q), 3, -1)
+
+
+def max_harmonics(n_poses: int, n_joints: int, cap: int = HARMONICS) -> int:
+    """Most harmonics ``n_poses`` measured positions support: at most a quarter
+    of the 3 N equations become coefficients (``2 n H <= 3 N / 4``), at most ``cap``.
+
+    >>> max_harmonics(2218, 6), max_harmonics(100, 6)
+    (32, 6)
+    """
+    return int(max(0, min(cap, (3 * n_poses) // (8 * n_joints))))
+
+
+def select_harmonics(robot: SerialRobot, q, measured, candidates=CANDIDATES,
+                     ridge: float = RIDGE) -> int:
+    """H with the smallest error on every fifth pose when fitted on the others (0: no map).
+
+    Deterministic (no ``rng``): the held-out poses are rows 4, 9, 14, ...
+    Candidates above :func:`max_harmonics` of the fitting poses are skipped.
+    q (N, n) rad, measured (N, 3) mm in the robot's frame.
+    """
+    q = check_joints(q, robot.n_joints)
+    held = np.arange(len(q)) % 5 == 4
+    fit_q, fit_m, val_q, val_m = q[~held], measured[~held], q[held], measured[held]
+    limit = max_harmonics(len(fit_q), robot.n_joints)
+    best, best_err = 0, np.mean(np.sum((robot.fk(val_q)[:, :3, 3] - val_m) ** 2, axis=1))
+    for h in (int(c) for c in candidates if 0 < c <= limit):
+        jmap = fit_joint_map(robot, fit_q, fit_m, h, ridge)
+        err = np.mean(np.sum((jmap.predict(robot, val_q) - val_m) ** 2, axis=1))
+        if err < best_err:
+            best, best_err = h, err
+    return best
+
+
+def _check_options(harmonics, ridge) -> None:
+    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) \
+            or harmonics < 1:
+        raise ValueError(f"harmonics: expected an integer >= 1 (the hybrid method also takes 0 "
+                         f"for no map or \"auto\"), got {harmonics!r}")
+    if not np.isfinite(ridge) or ridge < 0:
+        raise ValueError(f"ridge: expected a finite number >= 0, got {ridge!r}")
+
+
+def fit_joint_map(robot: SerialRobot, q, measured, harmonics: int | None = None,
+                  ridge: float = RIDGE, iterations: int = 3) -> JointMap:
+    """Fit a joint error map to what ``robot`` leaves of ``measured``.
+
+    Parameters
+    ----------
+    robot : SerialRobot
+        The (calibrated, framed) robot whose ``fk`` predicts ``measured``.
+    q : (N, n) array
+        Joint commands, rad.
+    measured : (N, 3) array
+        Measured positions in the robot's frame, mm.
+    harmonics : int, optional
+        H; default :func:`max_harmonics` of N.
+    ridge : float
+        Ridge weight relative to the mean diagonal of ``A^T A``.
+    iterations : int
+        Gauss-Newton steps (the first is the linear fit at ``q``).
+
+    Returns
+    -------
+    JointMap
+
+    Examples
+    --------
+    >>> from robocal import kr6r900, sample_joints
+    >>> r = kr6r900(); q = sample_joints(r, 400, rng=0)
+    >>> true = np.zeros((6, 4, 2)); true[1, 2, 0] = 2e-4         # 0.2 mrad sin(3 q_2)
+    >>> m = JointMap(true).predict(r, q)
+    >>> fit = fit_joint_map(r, q, m, harmonics=4, ridge=0.0)
+    >>> bool(np.abs(fit.coefficients - true).max() < 1e-6)
+    True
+    """
+    q = check_joints(q, robot.n_joints)
+    m = as_real_array(measured, "measured", f"positions ({len(q)}, 3) mm")
+    if m.shape != (len(q), 3):
+        raise ValueError(f"measured: expected positions of shape ({len(q)}, 3) mm, got {m.shape}")
+    bad = np.flatnonzero(~np.isfinite(m).all(axis=1))
+    if bad.size:
+        raise ValueError(f"measured: NaN/inf positions in rows {bad[:10].tolist()}")
+    check_millimetres(robot, q, m, "measured")
+    if harmonics is None:
+        harmonics = max(1, max_harmonics(len(q), robot.n_joints))
+    _check_options(harmonics, ridge)
+    coef = np.zeros(robot.n_joints * harmonics * 2)
+    for _ in range(iterations):
+        q_real = q + joint_error(coef.reshape(robot.n_joints, harmonics, 2), q)
+        A = _design_at(robot, q, q_real, harmonics).reshape(3 * len(q), -1)
+        b = (m - robot.fk(q_real)[:, :3, 3]).reshape(-1)
+        AtA = A.T @ A
+        lam = ridge * np.trace(AtA) / len(AtA)
+        coef = coef + np.linalg.lstsq(AtA + lam * np.eye(len(AtA)), A.T @ b - lam * coef,
+                                      rcond=None)[0]
+    return JointMap(coef.reshape(robot.n_joints, harmonics, 2))

@@ -57,6 +57,9 @@ sphinx:
     extensions: [sphinx_togglebutton, sphinx_copybutton, myst_nb, jupyter_book, sphinx_comments,
                  sphinx_external_toc, sphinx.ext.intersphinx, sphinx_design, sphinx_book_theme,
                  sphinxcontrib.bibtex, sphinx_jupyterbook_latex, sphinx_multitoc_numbering]
+    # Markdown printed by code cells (display(Markdown(...)), glued text) is MyST, so its
+    # tables render as tables (CommonMark, the default, has no tables)
+    nb_render_markdown_format: myst
     bibtex_reference_style: author_year
     bibtex_default_style: plain
     html_show_copyright: false

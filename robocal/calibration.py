@@ -202,10 +202,12 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         Joint values of the measured poses, rad, inside the joint limits.
     measured : (N, 3) or (N, 4, 4) array
         Measured flange positions (or poses; only positions are used), mm.
-    method : {"lm", "ga", "de", "nn", "frames"}
+    method : {"lm", "ga", "de", "nn", "frames", "hybrid"}
         A key of :data:`METHODS` ("nn": :func:`robocal.calibration_nn.fit_nn`,
         returns its own result type; "frames": base and tool frames only,
-        :func:`robocal.frames.fit_frames`).
+        :func:`robocal.frames.fit_frames`; "hybrid": LM, joint error maps and
+        a network on what they leave, :func:`robocal.fit_hybrid`, its own
+        result type).
     rng : seed or numpy Generator
         For the population methods (lm is deterministic).
     q_val, measured_val : optional
@@ -223,7 +225,9 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         mm^2), ``bounds`` ((0.02 rad, 2 mm)), ``encoding`` ("identifiable" or
         "raw") and any :class:`robocal.ga.GAOptions` field; de --
         ``max_seconds``, ``target``, ``maxiter``, ``popsize``, ``bounds``,
-        ``encoding``, scipy options.
+        ``encoding``, scipy options; nn -- ``inputs``, ``target`` and any
+        :class:`robocal.NetworkConfig` field; hybrid -- those of nn and lm plus
+        ``harmonics`` ("auto", 0 for no joint maps, or a number) and ``ridge``.
 
     Returns
     -------

@@ -26,7 +26,8 @@ A result is written as readable JSON: a ``summary`` block for people (method,
 robot, the identified errors by name, their uncertainties and the frames when
 the method reports them, your own data summary) and a ``result`` block that
 stores every public field of the result dataclass (any robocal dataclass:
-:class:`robocal.CalibrationResult` and what it holds) so that
+:class:`robocal.CalibrationResult` and what it holds, and the networks of the
+"nn" and "hybrid" results, layer by layer, :mod:`robocal.io_torch`) so that
 :func:`load_result` rebuilds it. Arrays keep dtype and shape, NaN and
 infinities are kept. An existing file is never overwritten unless
 ``overwrite=True``; the file is written to a temporary file and then renamed,
@@ -48,7 +49,9 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+import torch
 
+from .io_torch import sequential_in, sequential_out
 from .kinematics import as_real_array
 
 FORMAT = "robocal.calibration_result"
@@ -254,6 +257,8 @@ def encode(obj, where="result"):
     if isinstance(obj, (list, tuple)):
         items = [encode(v, f"{where}[{i}]") for i, v in enumerate(obj)]
         return items if isinstance(obj, list) else {"__tuple__": items}
+    if isinstance(obj, torch.nn.Sequential):
+        return sequential_out(obj, where, _array_out)
     if dataclasses.is_dataclass(obj) and type(obj).__module__.startswith("robocal."):
         cls = type(obj)
         return {"__dataclass__": f"{cls.__module__}.{cls.__qualname__}",
@@ -290,6 +295,8 @@ def decode(obj):
         return {_hashable(decode(k)): decode(v) for k, v in obj["__items__"]}
     if "__tuple__" in obj:
         return tuple(decode(v) for v in obj["__tuple__"])
+    if "__torch_sequential__" in obj:
+        return sequential_in(obj["__torch_sequential__"], decode)
     if "__dataclass__" in obj:
         cls = _dataclass_in(obj["__dataclass__"])
         names = {f.name for f in dataclasses.fields(cls) if f.init}
@@ -324,7 +331,8 @@ def _summary(result, data) -> dict:
     robot = getattr(result, "robot", None)
     if robot is not None:
         out["robot"] = {"name": robot.name, "n_joints": robot.n_joints}
-    errors = getattr(result, "errors", None)
+    geometric = getattr(result, "parametric", result)       # a hybrid's LM step
+    errors = getattr(geometric, "errors", None)
     if errors is not None and robot is not None:
         from .kinematics import error_names
         out["errors_rad_mm"] = dict(zip(error_names(robot.n_joints),
@@ -334,7 +342,9 @@ def _summary(result, data) -> dict:
             out[name] = float(getattr(result, name))
         except (AttributeError, KeyError, IndexError, TypeError, ValueError):
             pass
-    info = getattr(result, "info", {}) or {}
+    info = getattr(geometric, "info", {}) or {}
+    if "harmonics" in (getattr(result, "info", {}) or {}):
+        out["joint_map_harmonics"] = int(result.info["harmonics"])
     if "std" in info:
         out["uncertainties_rad_mm"] = info["std"]
     for key in ("base", "tool"):

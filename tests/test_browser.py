@@ -8,8 +8,9 @@ playwright's Python API; playwright's own browser download is never used).
 A page fails on: an uncaught JavaScript exception, a console error, a failed
 request or an HTTP status >= 400, any request to a host other than
 127.0.0.1, a broken image, or a saved ipywidgets view that the embed manager
-did not render (Output widgets must show their saved outputs). Pages with
-math must have been typeset by MathJax.
+did not render (Output widgets must show their saved outputs), or a Markdown
+table printed by a code cell shown as raw text. Pages with math must have been
+typeset by MathJax.
 
 Environment knobs (both optional):
 
@@ -83,6 +84,14 @@ IMAGES_JS = """async () => {
       new Promise(r => { i.addEventListener('load', r); i.addEventListener('error', r); })));
   return imgs.filter(i => i.complete && i.naturalWidth === 0).map(i => i.currentSrc || i.src);
 }"""
+
+# A Markdown table printed by a code cell that reached the page as text: its |---| row in an
+# output's rendered text (printed text in <pre> and code are not rendered Markdown)
+RAW_TABLE_JS = r"""() => Array.from(document.querySelectorAll('.cell_output')).filter(o => {
+  const c = o.cloneNode(true);
+  c.querySelectorAll('pre, code').forEach(e => e.remove());
+  return /\|\s*:?-{3,}:?\s*\|/.test(c.textContent);
+}).length"""
 
 MATH_JS = """async () => {
   const math = document.querySelectorAll('div.math, span.math').length;
@@ -206,6 +215,9 @@ def check_page(browser, url: str) -> dict:
         math = page.evaluate(MATH_JS)
         if math["math"] and math["typeset"] <= 0:
             problems.append(f"MathJax typeset nothing ({math})")
+        raw = page.evaluate(RAW_TABLE_JS)
+        if raw:
+            problems.append(f"{raw} Markdown table(s) in cell outputs shown as raw text")
         for src in page.evaluate(IMAGES_JS):
             problems.append(f"broken image: {src}")
         page.wait_for_load_state("networkidle", timeout=PAGE_TIMEOUT_MS)

@@ -143,6 +143,34 @@ def test_frames_result_keeps_uncertainties(tmp_path):
     assert isinstance(back.info["frames"], robocal.FrameFit)
 
 
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_network_results_round_trip(tmp_path, dtype):
+    """nn and hybrid results (torch networks, a joint map) save and load to the same numbers."""
+    r = robocal.kr6r900()
+    true = r.with_errors(robocal.random_errors(r, rng=1))
+    q = robocal.sample_joints(r, 300, rng=2)
+    c = np.zeros((6, 4, 2))
+    c[1, 2, 0] = 3e-4                                          # a joint map to find
+    m = robocal.JointMap(c).predict(true, q)
+    fast = dict(epochs=3, hidden=(8, 8), dtype=dtype)
+    for method in ("nn", "hybrid"):
+        res = robocal.calibrate(r, q, m, method=method, rng=0, **fast)
+        f = robocal.save_result(res, tmp_path / f"{method}-{dtype}.json")
+        back = robocal.load_result(f)
+        assert type(back) is type(res)
+        np.testing.assert_array_equal(back.predict(q[:20]), res.predict(q[:20]))
+        s = json.loads(f.read_text())["summary"]
+        assert s["method"] == method
+    assert s["joint_map_harmonics"] == res.info["harmonics"] > 0
+    assert set(s["errors_rad_mm"]) == set(robocal.error_names(6))   # the hybrid's LM step
+
+
+def test_unsupported_torch_layers_are_named():
+    import torch
+    with pytest.raises(ValueError, match=r"net\[1\]: cannot save a torch layer of type Dropout"):
+        rio.encode(torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.Dropout()), "net")
+
+
 def test_save_refuses_overwrite_and_keeps_old_file_on_failure(tmp_path):
     res, _ = lm_result()
     f = robocal.save_result(res, tmp_path / "cal.json")

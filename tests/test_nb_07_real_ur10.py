@@ -51,15 +51,33 @@ def test_held_out_errors(glued):
 
 
 @pytest.mark.notebook
+def test_joint_maps(glued):
+    needs_data(glued)
+    # measured: 0.120 mm on split 0, 0.12-0.14 over five splits, against LM's 0.48-0.50
+    assert glued["ur10_map_rms_test"] < 0.16
+    assert glued["ur10_map_rms_test_mean"] < 0.16
+    assert glued["ur10_map_rms_test"] < 0.35 * glued["ur10_lm_rms_test"]
+    assert all(8 <= h <= 32 for h in glued["ur10_map_harmonics"])
+    curve = dict(zip(glued["ur10_curve_n"], glued["ur10_curve_map_rms"]))
+    lm_curve = dict(zip(glued["ur10_curve_n"], glued["ur10_curve_lm_rms"]))
+    assert curve[max(curve)] < curve[min(curve)]
+    assert all(curve[n] <= lm_curve[n] + 1e-9 for n in curve)   # the map never hurts here
+
+
+@pytest.mark.notebook
 def test_hybrid_beats_geometry(glued):
     needs_data(glued)
-    # the issue author: 0.26 mm for the hybrid (sin/cos joint inputs); the goal was <= 0.2 mm,
-    # which we do not reach (0.27 mm at the full 300 epochs, about 0.45 mm at the quick 60)
+    # the goal: <= 0.2 mm held-out (the issue author's LM + network without maps: 0.26 mm);
+    # measured 0.113 mm at the full 300 epochs
     lm, hybrid = glued["ur10_hybrid_lm_rms_test"], glued["ur10_hybrid_rms_test"]
     assert lm == pytest.approx(glued["ur10_lm_rms_test"], abs=1e-9)   # same split, same LM
-    assert hybrid < lm - 0.01
+    assert glued["ur10_hybrid_map_rms_test"] == pytest.approx(glued["ur10_map_rms_test"],
+                                                               abs=1e-9)   # same joint maps
+    assert glued["ur10_hybrid_harmonics"] == glued["ur10_map_harmonics"][0]
+    assert hybrid <= 0.2
+    assert hybrid < 0.35 * lm
     if glued["ur10_hybrid_epochs"] >= 300:
-        assert hybrid == pytest.approx(0.27, abs=0.04)
+        assert hybrid < glued["ur10_hybrid_map_rms_test"]            # the network adds a little
 
 
 @pytest.mark.notebook
@@ -71,5 +89,5 @@ def test_base_reregistration_across_series(glued):
         hybrid, lm = glued[f"ur10_register_{s}_hybrid_rms"], glued[f"ur10_register_{s}_lm_rms"]
         assert len(hybrid) == len(lm) == len(sizes)
         assert hybrid[-1] <= hybrid[0] + 1e-9            # more points, no worse
-        assert 0.6 < hybrid[-1] < 1.3                     # mm: the calibration does not transfer
+        assert 0.6 < hybrid[-1] < 2.0                     # mm: the calibration does not transfer
         assert hybrid[-1] > glued[f"ur10_register_{s}_frames_own_rms"] - 0.3

@@ -1,0 +1,60 @@
+"""Saving the torch networks of calibration results as plain arrays.
+
+:func:`robocal.save_result` writes results as JSON; a network
+(``torch.nn.Sequential`` of ``Linear`` layers and the activations of
+:data:`robocal.nn.ACTIVATIONS`) is stored layer by layer, weights and biases
+as arrays, and rebuilt with the same dtype on loading. Other torch modules
+are refused with the path of the value.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .nn import ACTIVATIONS
+
+#: activation classes by name (the only non-Linear layers a saved network may hold)
+_ACTIVATION_CLASSES = {cls.__name__: cls for cls in ACTIVATIONS.values()}
+
+
+def sequential_out(model: torch.nn.Sequential, where: str, array_out) -> dict:
+    """A ``Sequential`` -> ``{"__torch_sequential__": [layer, ...]}`` (``array_out`` encodes arrays)."""
+    layers = []
+    for k, layer in enumerate(model):
+        if isinstance(layer, torch.nn.Linear):
+            params = {name: array_out(p.detach().cpu().numpy(), f"{where}[{k}].{name}")
+                      for name, p in (("weight", layer.weight), ("bias", layer.bias))
+                      if p is not None}
+            layers.append({"Linear": params})
+        elif type(layer).__name__ in _ACTIVATION_CLASSES and \
+                isinstance(layer, _ACTIVATION_CLASSES[type(layer).__name__]):
+            layers.append({type(layer).__name__: {}})
+        else:
+            raise ValueError(f"{where}[{k}]: cannot save a torch layer of type "
+                             f"{type(layer).__qualname__} (Linear and {sorted(_ACTIVATION_CLASSES)} only)")
+    return {"__torch_sequential__": layers}
+
+
+def sequential_in(layers: list, array_in) -> torch.nn.Sequential:
+    """Inverse of :func:`sequential_out` (``array_in`` decodes arrays)."""
+    modules = []
+    for k, spec in enumerate(layers):
+        if not isinstance(spec, dict) or len(spec) != 1:
+            raise ValueError(f"stored network layer {k}: expected one {{type: parameters}} entry")
+        (name, params), = spec.items()
+        if name == "Linear":
+            weight = np.asarray(array_in(params["weight"]))
+            bias = params.get("bias")
+            t = torch.as_tensor(weight)
+            lin = torch.nn.Linear(weight.shape[1], weight.shape[0], bias=bias is not None,
+                                  dtype=t.dtype)
+            with torch.no_grad():
+                lin.weight.copy_(t)
+                if bias is not None:
+                    lin.bias.copy_(torch.as_tensor(np.asarray(array_in(bias))))
+            modules.append(lin)
+        elif name in _ACTIVATION_CLASSES:
+            modules.append(_ACTIVATION_CLASSES[name]())
+        else:
+            raise ValueError(f"stored network layer {k}: unknown layer type {name!r}")
+    return torch.nn.Sequential(*modules)

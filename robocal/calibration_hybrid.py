@@ -7,8 +7,9 @@ joint error map to what LM leaves (:mod:`robocal.joint_maps`: each joint's
 angle error as a Fourier series of its own angle; ``harmonics=0`` skips it),
 then trains the network of :mod:`robocal.calibration_nn` on the rest:
 ``P_m - P_map(q)``. The prediction is ``P_map(q) + net(q)`` in the measurement
-frame, with ``P_map(q) = P_LM(q + dq(q))``. The network inputs default to sin/cos of the joints that move the
-flange (``inputs="joints"``), the best of the feature sets on the real UR10.
+frame, with ``P_map(q) = P_LM(q + dq(q))``. The network inputs default to
+sin/cos of the joints that move the flange (``inputs="joints"``), the best of
+the feature sets on the real UR10.
 
 :func:`reregister_base` moves a finished calibration into a new measurement
 frame (a tracker that stands elsewhere) from a few points: the identified
@@ -31,8 +32,9 @@ from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .kinematics import SerialRobot, check_joints
 
 #: Network of the hybrid method unless ``config`` or config fields are given.
-#: (three tanh layers of 64, 300 epochs, slow decay: 0.27 mm held-out on the UR10's
-#: series C against 0.30 mm for two layers of 64 and 200 epochs, chapter 7).
+#: (three tanh layers of 64, 300 epochs, slow decay; without joint maps: 0.27 mm
+#: held-out on the UR10's series C against 0.30 mm for two layers of 64 and 200
+#: epochs; after the joint maps it takes 0.120 to 0.112 mm, chapter 7).
 HYBRID_CONFIG = NetworkConfig(hidden=(64, 64, 64), epochs=300, learning_rate=3e-3,
                               decay_steps=5000)
 LM_OPTIONS = ("max_nfev", "tol", "refine")

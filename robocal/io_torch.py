@@ -18,7 +18,10 @@ _ACTIVATION_CLASSES = {cls.__name__: cls for cls in ACTIVATIONS.values()}
 
 
 def sequential_out(model: torch.nn.Sequential, where: str, array_out) -> dict:
-    """A ``Sequential`` -> ``{"__torch_sequential__": [layer, ...]}`` (``array_out`` encodes arrays)."""
+    """A ``Sequential`` -> ``{"__torch_sequential__": [layer, ...]}``.
+
+    ``array_out(array, where)`` encodes the weight and bias arrays.
+    """
     layers = []
     for k, layer in enumerate(model):
         if isinstance(layer, torch.nn.Linear):
@@ -31,7 +34,8 @@ def sequential_out(model: torch.nn.Sequential, where: str, array_out) -> dict:
             layers.append({type(layer).__name__: {}})
         else:
             raise ValueError(f"{where}[{k}]: cannot save a torch layer of type "
-                             f"{type(layer).__qualname__} (Linear and {sorted(_ACTIVATION_CLASSES)} only)")
+                             f"{type(layer).__qualname__} (Linear and "
+                             f"{sorted(_ACTIVATION_CLASSES)} only)")
     return {"__torch_sequential__": layers}
 
 

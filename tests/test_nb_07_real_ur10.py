@@ -39,7 +39,7 @@ def test_registration(glued):
 @pytest.mark.notebook
 def test_held_out_errors(glued):
     needs_data(glued)
-    # the issue author: 0.99 mm (frames only) and 0.51 mm (+ LM) on an 80/20 split of series C
+    # an earlier reference run: 0.99 mm (frames only) and 0.51 mm (+ LM) on an 80/20 split of series C
     assert glued["ur10_frames_rms_test"] == pytest.approx(0.99, abs=0.06)
     assert glued["ur10_lm_rms_test"] == pytest.approx(0.51, abs=0.04)
     assert glued["ur10_lm_mean_test"] < glued["ur10_lm_rms_test"]
@@ -67,7 +67,7 @@ def test_joint_maps(glued):
 @pytest.mark.notebook
 def test_hybrid_beats_geometry(glued):
     needs_data(glued)
-    # the goal: <= 0.2 mm held-out (the issue author's LM + network without maps: 0.26 mm);
+    # the goal: <= 0.2 mm held-out (an earlier reference run, LM + network without maps: 0.26 mm);
     # measured 0.113 mm at the full 300 epochs
     lm, hybrid = glued["ur10_hybrid_lm_rms_test"], glued["ur10_hybrid_rms_test"]
     assert lm == pytest.approx(glued["ur10_lm_rms_test"], abs=1e-9)   # same split, same LM

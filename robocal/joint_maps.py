@@ -119,7 +119,7 @@ def select_harmonics(robot: SerialRobot, q, measured, candidates=CANDIDATES,
     Candidates above :func:`max_harmonics` of the fitting poses are skipped.
     q (N, n) rad, measured (N, 3) mm in the robot's frame.
     """
-    q = check_joints(q, robot.n_joints)
+    q, measured = _check_data(robot, q, measured)
     held = np.arange(len(q)) % 5 == 4
     fit_q, fit_m, val_q, val_m = q[~held], measured[~held], q[held], measured[held]
     limit = max_harmonics(len(fit_q), robot.n_joints)
@@ -130,6 +130,20 @@ def select_harmonics(robot: SerialRobot, q, measured, candidates=CANDIDATES,
         if err < best_err:
             best, best_err = h, err
     return best
+
+
+def _check_data(robot: SerialRobot, q, measured) -> tuple:
+    """Joints (N, n) rad and measured positions (N, 3) mm, validated."""
+    q = check_joints(q, robot.n_joints)
+    m = as_real_array(measured, "measured", f"positions ({len(q)}, 3) mm")
+    if q.ndim != 2 or m.shape != (len(q), 3):
+        raise ValueError(f"q, measured: expected joints (N, {robot.n_joints}) rad and positions "
+                         f"(N, 3) mm, got {q.shape} and {m.shape}")
+    bad = np.flatnonzero(~np.isfinite(m).all(axis=1))
+    if bad.size:
+        raise ValueError(f"measured: NaN/inf positions in rows {bad[:10].tolist()}")
+    check_millimetres(robot, q, m, "measured")
+    return q, m
 
 
 def _check_options(harmonics, ridge) -> None:
@@ -174,14 +188,7 @@ def fit_joint_map(robot: SerialRobot, q, measured, harmonics: int | None = None,
     >>> bool(np.abs(fit.coefficients - true).max() < 1e-6)
     True
     """
-    q = check_joints(q, robot.n_joints)
-    m = as_real_array(measured, "measured", f"positions ({len(q)}, 3) mm")
-    if m.shape != (len(q), 3):
-        raise ValueError(f"measured: expected positions of shape ({len(q)}, 3) mm, got {m.shape}")
-    bad = np.flatnonzero(~np.isfinite(m).all(axis=1))
-    if bad.size:
-        raise ValueError(f"measured: NaN/inf positions in rows {bad[:10].tolist()}")
-    check_millimetres(robot, q, m, "measured")
+    q, m = _check_data(robot, q, measured)
     if harmonics is None:
         harmonics = max(1, max_harmonics(len(q), robot.n_joints))
     _check_options(harmonics, ridge)

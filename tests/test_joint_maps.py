@@ -95,8 +95,11 @@ def test_bad_options(kwargs, match):
 def test_bad_measured():
     q = robocal.sample_joints(ROBOT, 50, rng=9)
     p = ROBOT.fk(q)[:, :3, 3]
-    with pytest.raises(ValueError, match=r"measured: expected positions of shape \(50, 3\)"):
-        robocal.fit_joint_map(ROBOT, q, p.T)
+    for fit in (robocal.fit_joint_map, robocal.select_harmonics):
+        with pytest.raises(ValueError, match=r"positions \(N, 3\) mm, got \(50, 6\) and \(3, 50\)"):
+            fit(ROBOT, q, p.T)
+    with pytest.raises(ValueError, match=r"rows \[7\]"):
+        robocal.select_harmonics(ROBOT, q, np.where(np.arange(50)[:, None] == 7, np.nan, p))
     bad = p.copy()
     bad[7, 1] = np.nan
     with pytest.raises(ValueError, match=r"rows \[7\]"):

@@ -28,7 +28,7 @@ from .dataset import sample_joints
 from .frames import apply_frames, estimate_frames, fit_frames
 from .identify import Identifiability, identifiability
 from .kinematics import (METRE_LIMIT_MM, SerialRobot, as_real_array,  # noqa: F401
-                         check_joints, check_limits, check_millimetres)
+                         check_joints, check_limits, check_millimetres, check_positions)
 
 
 def _fit_frames(problem, rng=None, **options) -> Fit:
@@ -130,15 +130,8 @@ def _positions(measured, n_rows: int, name: str) -> np.ndarray:
     m = as_real_array(measured, name, f"flange positions ({n_rows}, 3) mm")
     if m.shape[1:] == (4, 4) and m.ndim == 3:
         m = m[:, :3, 3]
-    if m.shape != (n_rows, 3):
-        hint = f" (transposed? pass {name}.T)" if m.shape == (3, n_rows) else ""
-        raise ValueError(f"{name}: expected flange positions ({n_rows}, 3) mm or poses "
-                         f"({n_rows}, 4, 4) mm matching the joints, "
-                         f"got shape {np.shape(measured)}{hint}")
-    bad = np.flatnonzero(~np.isfinite(m).all(axis=1))
-    if bad.size:
-        raise ValueError(f"{name}: NaN/inf positions in rows {bad[:10].tolist()}")
-    return m
+    return check_positions(m, n_rows, name, f"flange positions ({n_rows}, 3) mm or poses "
+                                            f"({n_rows}, 4, 4) mm matching the joints")
 
 
 def _joints(robot, q, name: str) -> np.ndarray:

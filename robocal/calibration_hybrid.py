@@ -29,7 +29,7 @@ from .calibration_nn import NetworkConfig, NNCalibrationResult, fit_nn
 from .compensation import compensate
 from .frames import apply_frames, kabsch
 from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
-from .kinematics import SerialRobot, check_joints
+from .kinematics import SerialRobot, check_joints, check_positions
 
 #: Network of the hybrid method unless ``config`` or config fields are given.
 #: (three tanh layers of 64, 300 epochs, slow decay; without joint maps: 0.27 mm
@@ -231,13 +231,10 @@ def reregister_base(result, q, measured):
     if not hasattr(result, "predict") or not hasattr(result, "robot"):
         raise ValueError(f"result: expected a calibration result, got {type(result).__name__}")
     q = check_joints(q, result.robot.n_joints, "q")
-    m = np.asarray(measured, dtype=float)
-    if q.ndim != 2 or len(q) < 3 or m.shape != (len(q), 3):
+    if q.ndim != 2 or len(q) < 3:
         raise ValueError(f"q, measured: expected (K >= 3, {result.robot.n_joints}) rad and "
-                         f"(K, 3) mm, got {q.shape} and {m.shape}")
-    bad = np.flatnonzero(~np.isfinite(m).all(axis=1))
-    if bad.size:
-        raise ValueError(f"measured: NaN/inf positions in rows {bad[:10].tolist()}")
+                         f"(K, 3) mm, got q of shape {q.shape}")
+    m = check_positions(measured, len(q), "measured", f"positions ({len(q)}, 3) mm like q")
     T = kabsch(result.predict(q), m)
     robot = apply_frames(result.robot, T, np.zeros(3))
     if isinstance(result, HybridCalibrationResult):

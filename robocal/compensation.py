@@ -20,7 +20,8 @@ import logging
 
 import numpy as np
 
-from .kinematics import SerialRobot, as_real_array, check_joints, check_millimetres, joint_frames
+from .kinematics import (SerialRobot, as_real_array, check_joints, check_millimetres,
+                         check_positions, joint_frames)
 
 log = logging.getLogger(__name__)
 
@@ -52,14 +53,8 @@ def joint_jacobian(robot: SerialRobot, q) -> np.ndarray:
 def _targets(robot, q, targets) -> np.ndarray:
     if targets is None:
         return robot.fk(q)[:, :3, 3]
-    t = as_real_array(targets, "targets", f"positions ({len(q)}, 3) mm")
-    if t.shape != (len(q), 3):
-        hint = " (transposed? pass targets.T)" if t.shape == (3, len(q)) else ""
-        raise ValueError(f"targets: expected positions ({len(q)}, 3) mm matching q_nominal, "
-                         f"got shape {t.shape}{hint}")
-    bad = np.flatnonzero(~np.isfinite(t).all(axis=1))
-    if bad.size:
-        raise ValueError(f"targets: NaN/inf positions in rows {bad[:10].tolist()}")
+    t = check_positions(targets, len(q), "targets",
+                        f"positions ({len(q)}, 3) mm matching q_nominal")
     check_millimetres(robot, q, t, "targets")
     return t
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .compensation import joint_jacobian
-from .kinematics import SerialRobot, as_real_array, check_joints, check_millimetres
+from .kinematics import SerialRobot, check_joints, check_millimetres, check_positions
 
 #: Most harmonics fitted (fewer on small data, :func:`max_harmonics`).
 HARMONICS = 32
@@ -135,13 +135,9 @@ def select_harmonics(robot: SerialRobot, q, measured, candidates=CANDIDATES,
 def _check_data(robot: SerialRobot, q, measured) -> tuple:
     """Joints (N, n) rad and measured positions (N, 3) mm, validated."""
     q = check_joints(q, robot.n_joints)
-    m = as_real_array(measured, "measured", f"positions ({len(q)}, 3) mm")
-    if q.ndim != 2 or m.shape != (len(q), 3):
-        raise ValueError(f"q, measured: expected joints (N, {robot.n_joints}) rad and positions "
-                         f"(N, 3) mm, got {q.shape} and {m.shape}")
-    bad = np.flatnonzero(~np.isfinite(m).all(axis=1))
-    if bad.size:
-        raise ValueError(f"measured: NaN/inf positions in rows {bad[:10].tolist()}")
+    if q.ndim != 2:
+        raise ValueError(f"q: expected joints (N, {robot.n_joints}) rad, got shape {q.shape}")
+    m = check_positions(measured, len(q), "measured")
     check_millimetres(robot, q, m, "measured")
     return q, m
 

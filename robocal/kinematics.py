@@ -320,6 +320,26 @@ def check_limits(robot: SerialRobot, q, name: str = "q") -> np.ndarray:
     return q
 
 
+def check_positions(positions, n_rows: int, name: str, expected: str | None = None) -> np.ndarray:
+    """``positions`` as a float (n_rows, 3) array in mm, or ``ValueError`` naming ``name``.
+
+    The message says what was ``expected`` (default ``"positions (n_rows, 3) mm"``),
+    hints at a transposed array and lists the first rows holding NaN/inf.
+
+    >>> check_positions([[1, 2, 3]], 1, "targets").shape
+    (1, 3)
+    """
+    expected = expected or f"positions ({n_rows}, 3) mm"
+    p = as_real_array(positions, name, expected)
+    if p.shape != (n_rows, 3):
+        hint = f" (transposed? pass {name}.T)" if p.shape == (3, n_rows) else ""
+        raise ValueError(f"{name}: expected {expected}, got shape {p.shape}{hint}")
+    bad = np.flatnonzero(~np.isfinite(p).all(axis=1))
+    if bad.size:
+        raise ValueError(f"{name}: NaN/inf positions in rows {bad[:10].tolist()}")
+    return p
+
+
 def check_millimetres(robot: SerialRobot, q, positions, name: str) -> None:
     """``ValueError`` if ``positions`` (N, 3) look like metres for ``robot`` at ``q`` (N, n) rad.
 

@@ -96,7 +96,8 @@ def test_bad_measured():
     q = robocal.sample_joints(ROBOT, 50, rng=9)
     p = ROBOT.fk(q)[:, :3, 3]
     for fit in (robocal.fit_joint_map, robocal.select_harmonics):
-        with pytest.raises(ValueError, match=r"positions \(N, 3\) mm, got \(50, 6\) and \(3, 50\)"):
+        with pytest.raises(ValueError, match=r"measured: expected positions \(50, 3\) mm, got shape "
+                                             r"\(3, 50\) \(transposed\? pass measured.T\)"):
             fit(ROBOT, q, p.T)
     with pytest.raises(ValueError, match=r"rows \[7\]"):
         robocal.select_harmonics(ROBOT, q, np.where(np.arange(50)[:, None] == 7, np.nan, p))

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .calibration import make_problem
-from .calibration_methods import Fit, Problem, _decoded_names, _objective, _val_mse, make_encoding
+from .calibration_methods import (Fit, Problem, _decoded_names, _objective, _val_mse,
+                                  make_encoding, run_de)
 from .dataset import make_dataset, random_errors
 from .kinematics import kr6r900
 
@@ -164,7 +165,6 @@ def fit_de_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None
     """scipy's differential evolution with :func:`robocal.calibration_methods.fit_de`'s
     settings (vectorised, deferred updating, no polish), the race's history and a
     ``val_target`` stop."""
-    from scipy.optimize import differential_evolution
     enc = make_encoding(problem, bounds, encoding)
     rec = _Recorder(problem, enc, val_target, max_seconds)
     evaluate = rec.scored(_objective(problem, enc))
@@ -173,13 +173,7 @@ def fit_de_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None
         if rec.record():
             raise StopIteration
 
-    def func(x):
-        return evaluate(x.T) if x.ndim == 2 else evaluate(x[None])[0]
-
-    sol = differential_evolution(func, list(zip(enc.lower, enc.upper)),
-                                 rng=np.random.default_rng(rng), maxiter=maxiter,
-                                 popsize=popsize, tol=tol, polish=False, callback=callback,
-                                 vectorized=True, updating="deferred")
+    sol = run_de(evaluate, enc, rng, callback, maxiter, popsize, tol, polish=False)
     return rec.fit({"message": str(sol.message)})
 
 

@@ -265,6 +265,20 @@ def fit_ga(problem: Problem, rng=None, bounds=(0.02, 2.0), encoding="identifiabl
 
 
 # --------------------------------------------------------------------------- de
+def run_de(evaluate, enc: Encoding, rng, callback, maxiter=1000, popsize=15, tol=0.01,
+           polish=False, **options):
+    """scipy's differential evolution on the population objective ``evaluate``
+    ((pop, genes) -> (pop,)) inside ``enc``'s bounds: vectorised, deferred updating;
+    ``callback(intermediate_result)`` raises StopIteration to stop. Returns scipy's result."""
+    def func(x):
+        return evaluate(x.T) if x.ndim == 2 else evaluate(x[None])[0]
+
+    return differential_evolution(func, list(zip(enc.lower, enc.upper)),
+                                  rng=np.random.default_rng(rng), maxiter=maxiter,
+                                  popsize=popsize, tol=tol, polish=polish, callback=callback,
+                                  vectorized=True, updating="deferred", **options)
+
+
 def fit_de(problem: Problem, rng=None, bounds=(0.02, 2.0), encoding="identifiable",
            max_seconds=None, target=None, maxiter=1000, popsize=15, tol=0.01,
            polish=False, **options) -> Fit:
@@ -287,13 +301,7 @@ def fit_de(problem: Problem, rng=None, bounds=(0.02, 2.0), encoding="identifiabl
         if max_seconds is not None and hist["seconds"][-1] >= max_seconds:
             raise StopIteration
 
-    def func(x):
-        return evaluate(x.T) if x.ndim == 2 else evaluate(x[None])[0]
-
-    sol = differential_evolution(func, list(zip(enc.lower, enc.upper)),
-                                 rng=np.random.default_rng(rng), maxiter=maxiter,
-                                 popsize=popsize, tol=tol, polish=polish, callback=callback,
-                                 vectorized=True, updating="deferred", **options)
+    sol = run_de(evaluate, enc, rng, callback, maxiter, popsize, tol, polish, **options)
     return Fit(enc.decode(sol.x[None])[0], hist, _decoded_names(enc, problem.robot),
                {"generations": len(hist["train_mse"]), "nfev": int(sol.nfev),
                 "message": str(sol.message), "encoding": enc.name})

@@ -65,4 +65,6 @@ from .bench import fk_rates, optimiser_race, peer_available, training_speedup
 # --- notebook widgets ---
 from .widgets import figure_png, figure_widget
 
+from . import paper
+
 __version__ = "0.1.0"

@@ -14,17 +14,24 @@ geometric parameter. Two choices shape it:
   - ``"jacobian"``: the nominal identification Jacobian
     d(position)/d(MDH entries) (3 x 4n values): the directions along which
     geometric errors move the flange, so the residual is nearly linear in them.
+    It needs the full kinematic model, so a network fed with it is
+    *model-informed* (:data:`MODEL_INFORMED`), not non-parametric.
+
+  The first three give the network nothing beyond what the paper's network is
+  given (the joints and the nominal pose P_i); ``"joints"`` is the default.
 
 * ``target`` -- what it predicts: ``"pose"`` the measured position ``P_m``
   itself (the paper), or ``"residual"`` the difference ``P_m - P_i`` to the
   nominal model, added back to ``P_i`` when predicting.
 
-The network is :mod:`robocal.nn`'s (tanh + linear, MAE loss, Adam with
-staircase decay, min-max normalisation; the paper's two hidden layers of 50
-are ``hidden=(50, 50)``, the default :data:`NN_CONFIG` has one of 200); the training
-loop here is built from that module's public pieces so that it can record the
-training and validation MSE in mm^2 after every epoch. Units: mm, rad; MSE
-is the mean over poses of the squared position distance (mm^2).
+The network is :mod:`robocal.nn`'s: by default (:data:`NN_CONFIG`) the
+paper's two tanh layers of 50 with a linear output, fitted by full-batch
+L-BFGS on the MSE; ``config=robocal.nn.PAPER_CONFIG`` trains it as the paper
+does (MAE, Adam, staircase decay). Either way training stops on the plateau of
+a holdout carved from the training poses (``holdout``, ``patience``) and keeps
+the best holdout epoch; a validation set given as ``q_val``/``measured_val`` is
+only recorded. Units: mm, rad; MSE is the mean over poses of the squared
+position distance (mm^2).
 """
 from __future__ import annotations
 
@@ -34,14 +41,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 
 from .calibration_methods import Problem, mse
 from .compensation import compensate, joint_jacobian
 from .identify import position_jacobian
 from .kinematics import SerialRobot, check_joints
-from .nn import (DTYPES, LOSSES, OPTIMIZERS, NetworkConfig, Normalizer, TrainedNetwork,
-                 TrainingHistory, build_mlp, torch_generator, torch_threads, train_epoch)
+from .nn import LBFGS_CONFIG, NetworkConfig, fit_network, torch_threads
 from .poses import pose_to_xyzrpy
 
 log = logging.getLogger(__name__)
@@ -49,11 +54,18 @@ log = logging.getLogger(__name__)
 INPUTS = ("pose", "pose_matrix", "joints", "jacobian")
 TARGETS = ("pose", "residual")
 #: The network of the "nn" method unless ``config`` or config fields are given:
-#: the paper's training (tanh + linear, MAE, Adam, staircase decay, batches of
-#: 32) with one wider hidden layer of 200 (chapter 4 measures the choice).
-NN_CONFIG = NetworkConfig(hidden=(200,), epochs=300)
-#: The best configuration of chapter 4; ``inputs="pose", target="pose"`` is the paper's.
-NN_DEFAULTS = {"inputs": "jacobian", "target": "residual"}
+#: the paper's 2 x 50 tanh + linear network fitted by full-batch L-BFGS on the
+#: MSE, stopped on the plateau of a holdout carved from the training poses
+#: (:data:`robocal.nn.LBFGS_CONFIG`); ``config=robocal.nn.PAPER_CONFIG`` is the
+#: paper's Adam training.
+NN_CONFIG = LBFGS_CONFIG
+#: Inputs that need the kinematic model beyond the nominal pose P_i the paper's
+#: network sees: model-informed, not non-parametric.
+MODEL_INFORMED = ("jacobian",)
+#: Non-parametric defaults: the network sees the joint values and learns the
+#: residual to the nominal pose P_i (what the paper's network is given, no
+#: more); ``inputs="pose", target="pose"`` is the paper's mapping P_i -> P_m.
+NN_DEFAULTS = {"inputs": "joints", "target": "residual"}
 MIN_POSES = 10
 
 
@@ -144,8 +156,14 @@ class NNCalibrationResult:
 
     @property
     def train_mse(self) -> float:
-        """Final training MSE, mm^2."""
-        return float(self.history["train_mse"][-1])
+        """Training MSE of the returned network (its best holdout epoch) on the
+        rows it was fitted to, mm^2 per pose."""
+        return float(self.history["train_mse"][self.info.get("best_epoch", -1)])
+
+    @property
+    def converged(self) -> bool:
+        """True when training stopped on the holdout plateau."""
+        return self.info.get("stop_reason") == "plateau"
 
     def predict(self, q) -> np.ndarray:
         """Predicted measured flange positions: q (..., n) rad -> (..., 3) mm."""
@@ -178,26 +196,11 @@ def _config(config, options: dict) -> NetworkConfig:
 
 
 def train_tracked(x, y, config: NetworkConfig, rng, evaluate) -> tuple:
-    """Train the network of ``config`` on ``x`` -> ``y`` and call ``evaluate(net)``
-    after every epoch; returns the :class:`TrainedNetwork` and the list of
-    ``evaluate`` results. Same algorithm as :func:`robocal.train_network`."""
-    dtype = DTYPES[config.dtype]
-    gen = torch_generator(rng)
-    xn, yn = Normalizer.fit(x, config.norm_range), Normalizer.fit(y, config.norm_range)
-    model = build_mlp(x.shape[1], y.shape[1], config, gen)
-    kwargs = {"fused": True} if config.optimizer in ("adam", "adamw") else {}
-    opt = OPTIMIZERS[config.optimizer](model.parameters(), lr=config.learning_rate, **kwargs)
-    xt = torch.as_tensor(xn.transform(x), dtype=dtype)
-    yt = torch.as_tensor(yn.transform(y), dtype=dtype)
-    net = TrainedNetwork(model, xn, yn, config, TrainingHistory(np.empty(0), np.empty(0)))
-    losses, records, step = [], [], 0
-    for _ in range(config.epochs):
-        model.train()
-        loss, step = train_epoch(model, opt, LOSSES[config.loss], xt, yt, config, gen, step)
-        model.eval()
-        losses.append(loss)
-        records.append(evaluate(net))
-    return net, losses, records
+    """Train the network of ``config`` on ``x`` -> ``y`` (same algorithm and
+    stopping rule as :func:`robocal.train_network`) and call ``evaluate(net)``
+    after every epoch; returns the :class:`TrainedNetwork` (best holdout epoch's
+    weights, its history) and the list of ``evaluate`` results."""
+    return fit_network(x, y, config, rng, evaluate)
 
 
 def _check_size(problem: Problem) -> None:
@@ -246,23 +249,28 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     x, offset, measured = sets[0]
     y = measured - offset
     t0 = time.perf_counter()
+    d_out = y.shape[1]
 
-    def evaluate(net):
-        errs = [mse(net.predict(xs) + off, m) for xs, off, m in sets]
-        return errs[0], errs[1] if len(errs) > 1 else float("nan"), time.perf_counter() - t0
+    def evaluate(net):   # the caller's validation set: recorded, never used to stop
+        val = (mse(net.predict(sets[1][0]) + sets[1][1], sets[1][2]) if len(sets) > 1
+               else float("nan"))
+        return val, time.perf_counter() - t0
 
     with torch_threads(num_threads):
-        net, losses, records = train_tracked(x, y, cfg, rng, evaluate)
-    rec = np.array(records, dtype=float).reshape(-1, 3)
-    history = {"train_mse": rec[:, 0], "val_mse": rec[:, 1], "seconds": rec[:, 2],
-               "train_loss": np.asarray(losses, dtype=float)}
-    net = dataclasses.replace(net, history=TrainingHistory(history["train_loss"],
-                                                            history["val_mse"]))
-    info = {"config": cfg, "n_inputs": x.shape[1], "n_train": len(x)}
-    log.debug("nn calibration (%s -> %s): final train MSE %.3g mm^2", inputs, target,
-              history["train_mse"][-1])
+        net, records = train_tracked(x, y, cfg, rng, evaluate)
+    rec = np.array(records, dtype=float).reshape(-1, 2)
+    h = net.history
+    # per-coordinate MSE of the network output = per-pose MSE / 3 (the offset is exact)
+    history = {"train_mse": d_out * h.train_mse, "holdout_mse": d_out * h.holdout_mse,
+               "val_mse": rec[:, 0], "seconds": rec[:, 1], "train_loss": h.train_loss}
+    net = dataclasses.replace(net, history=dataclasses.replace(h, val_mse=rec[:, 0] / d_out))
+    info = {"config": cfg, "n_inputs": x.shape[1], "n_train": len(x),
+            "n_holdout": h.n_holdout, "best_epoch": h.best_epoch, "stop_reason": h.stop_reason,
+            "model_informed": inputs in MODEL_INFORMED}
+    log.debug("nn calibration (%s -> %s): %s, train MSE %.3g mm^2", inputs, target,
+              h.stop_reason, history["train_mse"][h.best_epoch])
     return dataclasses.replace(shell, network=net, history=history,
-                               seconds=float(rec[-1, 2]), info=info)
+                               seconds=float(rec[-1, 1]), info=info)
 
 
 def calibrate_nn(robot, q, measured, rng=None, q_val=None, measured_val=None,

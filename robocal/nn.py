@@ -30,7 +30,10 @@ ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "sigmoid": torch.nn
 LOSSES = {"mae": torch.nn.functional.l1_loss, "mse": torch.nn.functional.mse_loss,
           "huber": torch.nn.functional.smooth_l1_loss}
 OPTIMIZERS = {"adam": torch.optim.Adam, "adamw": torch.optim.AdamW, "sgd": torch.optim.SGD,
-              "rmsprop": torch.optim.RMSprop}
+              "rmsprop": torch.optim.RMSprop, "lbfgs": torch.optim.LBFGS}
+#: Inner iterations of one L-BFGS "epoch" (one ``LBFGS.step`` on the full batch).
+LBFGS_ITERATIONS = 5
+STOP_REASONS = ("plateau", "max_epochs", "no_holdout", "diverged")
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
@@ -54,12 +57,30 @@ class NetworkConfig:
     optimizer : str
         "adam", "adamw", "sgd" or "rmsprop".
     learning_rate : float
-        Initial step size.
+        Initial step size (ignored by ``"lbfgs"``, which takes unit steps with a
+        strong-Wolfe line search).
     decay_rate, decay_steps : float, int
         Staircase exponential decay: ``lr = learning_rate * decay_rate ** (step // decay_steps)``,
-        ``step`` counting mini-batches.
-    batch_size, epochs : int
-        Mini-batch size and number of passes over the training set.
+        ``step`` counting mini-batches, never below ``min_learning_rate``.
+    min_learning_rate : float
+        Floor of the decay, so that the schedule cannot freeze the training
+        before it has converged (capped at ``learning_rate``).
+    batch_size : int
+        Mini-batch size (``"lbfgs"`` always uses the full batch).
+    epochs : int
+        The most passes over the training set (one L-BFGS step of
+        ``LBFGS_ITERATIONS`` iterations is one epoch). Training normally ends
+        earlier, on the holdout plateau.
+    holdout : float
+        Fraction of the *training* rows held out (drawn with the rng) to decide
+        when to stop: training ends when their MSE has not improved by a
+        relative ``min_delta`` for ``patience`` epochs, and the weights of the
+        best holdout epoch are restored. ``0`` fits every row for ``epochs``
+        epochs, with no stopping rule.
+    patience : int
+        Epochs without a holdout improvement before the stop.
+    min_delta : float
+        Relative improvement of the holdout MSE that counts as one.
     norm_range : tuple of float
         Target interval of the min-max normalisation of inputs and outputs.
     dtype : str
@@ -80,9 +101,13 @@ class NetworkConfig:
     decay_rate: float = 0.7
     decay_steps: int = 1000
     batch_size: int = 32
-    epochs: int = 100
+    epochs: int = 5000
     norm_range: tuple[float, float] = (-1.0, 1.0)
     dtype: str = "float64"
+    holdout: float = 0.15
+    patience: int = 100
+    min_delta: float = 1e-4
+    min_learning_rate: float = 1e-5
 
     def __post_init__(self):
         hidden = tuple(int(h) for h in np.atleast_1d(np.asarray(self.hidden, dtype=float)))
@@ -98,10 +123,20 @@ class NetworkConfig:
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"{name}: expected a finite number > 0, "
                                  f"got {getattr(self, name)!r}")
-        for name in ("decay_steps", "batch_size", "epochs"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name}: expected an integer >= 1, got {getattr(self, name)!r}")
-            object.__setattr__(self, name, int(getattr(self, name)))
+        for name in ("decay_steps", "batch_size", "epochs", "patience"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer, float)) \
+                    or value != int(value) or int(value) < 1:
+                raise ValueError(f"{name}: expected an integer >= 1, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        for name, lo, hi in (("holdout", 0.0, 0.5), ("min_delta", 0.0, 1.0),
+                             ("min_learning_rate", 0.0, np.inf)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating,
+                                                                 np.integer)) \
+                    or not lo <= float(value) < hi:
+                raise ValueError(f"{name}: expected a number in [{lo}, {hi}), got {value!r}")
+            object.__setattr__(self, name, float(value))
         lo, hi = (float(v) for v in self.norm_range)
         if not lo < hi:
             raise ValueError("norm_range: expected (low, high) with low < high, "
@@ -113,8 +148,10 @@ class NetworkConfig:
         return replace(self, **changes)
 
     def learning_rate_at(self, step: int) -> float:
-        """Staircase exponential decay after ``step`` mini-batches."""
-        return self.learning_rate * self.decay_rate ** (step // self.decay_steps)
+        """Staircase exponential decay after ``step`` mini-batches, floored at
+        ``min(min_learning_rate, learning_rate)``."""
+        lr = self.learning_rate * self.decay_rate ** (step // self.decay_steps)
+        return max(lr, min(self.min_learning_rate, self.learning_rate))
 
 
 def check_matrix(name: str, a, width: int | None = None) -> np.ndarray:
@@ -210,11 +247,48 @@ def build_mlp(n_in: int, n_out: int, config: NetworkConfig = NetworkConfig(),
 
 @dataclass(frozen=True, eq=False)
 class TrainingHistory:
-    """Per-epoch record: ``train_loss`` (normalised units, ``config.loss``) and
-    ``val_mse`` (mm^2, original units; NaN without validation data), shape (epochs,)."""
+    """Per-epoch record of one training, arrays of shape (epochs run,).
+
+    Attributes
+    ----------
+    train_loss : array
+        Mean mini-batch loss (normalised units, ``config.loss``).
+    val_mse : array
+        MSE per coordinate (mm^2, data units) on the caller's validation set,
+        recorded only (it never decides anything); NaN without one.
+    train_mse : array
+        MSE per coordinate (mm^2) on the rows the network was fitted to.
+    holdout_mse : array
+        MSE per coordinate (mm^2) on the held-out training rows that decide the
+        stop (NaN with ``holdout=0``).
+    best_epoch : int
+        Epoch whose weights were kept (the last one without a holdout).
+    stop_reason : str
+        ``"plateau"`` (the holdout MSE stopped improving: converged),
+        ``"max_epochs"`` (the cap came first), ``"no_holdout"`` (``holdout=0``:
+        all epochs run) or ``"diverged"`` (a non-finite loss; the best weights
+        before it are kept).
+    n_holdout : int
+        Rows held out.
+    """
 
     train_loss: np.ndarray
     val_mse: np.ndarray
+    train_mse: np.ndarray | None = None
+    holdout_mse: np.ndarray | None = None
+    best_epoch: int = -1
+    stop_reason: str = "max_epochs"
+    n_holdout: int = 0
+
+    @property
+    def converged(self) -> bool:
+        """True when training stopped on the holdout plateau."""
+        return self.stop_reason == "plateau"
+
+    @property
+    def epochs(self) -> int:
+        """Epochs run."""
+        return int(len(self.train_loss))
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,7 +332,19 @@ def torch_generator(rng=None) -> torch.Generator:
 
 
 def train_epoch(model, opt, loss_fn, xt, yt, config, gen, step: int) -> tuple[float, int]:
-    """One pass over shuffled mini-batches; returns mean batch loss and the new step count."""
+    """One pass over the training rows; returns the mean loss and the new step count.
+
+    Mini-batch optimisers take shuffled batches of ``config.batch_size`` at the
+    learning rate of :meth:`NetworkConfig.learning_rate_at`; ``"lbfgs"`` takes
+    one full-batch L-BFGS step (``LBFGS_ITERATIONS`` iterations).
+    """
+    if config.optimizer == "lbfgs":
+        def closure():
+            opt.zero_grad(set_to_none=True)
+            loss = loss_fn(model(xt), yt)
+            loss.backward()
+            return loss
+        return float(opt.step(closure).detach()), step + 1
     order = torch.randperm(xt.shape[0], generator=gen)
     total, batches = 0.0, 0
     for start in range(0, xt.shape[0], config.batch_size):
@@ -293,37 +379,138 @@ def torch_threads(n: int | None):
 
 
 def _optimizer(config: NetworkConfig, params):
+    if config.optimizer == "lbfgs":
+        return torch.optim.LBFGS(params, lr=1.0, max_iter=LBFGS_ITERATIONS, history_size=50,
+                                 line_search_fn="strong_wolfe", tolerance_grad=1e-12,
+                                 tolerance_change=1e-15)
     kwargs = {"fused": True} if config.optimizer in ("adam", "adamw") else {}
     return OPTIMIZERS[config.optimizer](params, lr=config.learning_rate, **kwargs)
 
 
+def holdout_split(n_rows: int, fraction: float, rng=None) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (fitted, held out) of ``n_rows`` training rows, ``fraction`` held out.
+
+    At least one row is held out when ``fraction > 0``; both index arrays are
+    sorted. Raises ``ValueError`` when fewer than two rows leave nothing to fit.
+
+    >>> fit, held = holdout_split(10, 0.2, rng=0)
+    >>> len(fit), len(held), sorted(set(fit) | set(held)) == list(range(10))
+    (8, 2, True)
+    """
+    n_rows, fraction = int(n_rows), float(fraction)
+    if fraction <= 0:
+        return np.arange(n_rows), np.arange(0)
+    n_hold = max(1, int(round(fraction * n_rows)))
+    if n_rows - n_hold < 1:
+        raise ValueError(f"x: {n_rows} training rows are too few to hold out {fraction:g} "
+                         "of them for the stopping rule; pass holdout=0")
+    perm = np.random.default_rng(rng).permutation(n_rows)
+    return np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
+
+
+def fit_network(x, y, config: NetworkConfig, rng=None, monitor=None):
+    """The training loop behind :func:`train_network`, with a per-epoch callback.
+
+    ``x`` (n, d_in) and ``y`` (n, d_out) are checked data in data units.
+    ``monitor(net)`` (optional) is called after every epoch with the
+    :class:`TrainedNetwork` in its current state; its return values are
+    collected. Returns ``(net, records)``: the network with the weights of its
+    best holdout epoch and its :class:`TrainingHistory`, and the list of
+    ``monitor`` results (one per epoch run).
+    """
+    dtype = DTYPES[config.dtype]
+    seeds = np.random.default_rng(rng)
+    gen = torch.Generator().manual_seed(int(seeds.integers(2**63)))
+    fit, held = holdout_split(len(x), config.holdout, seeds)
+    xn = Normalizer.fit(x, config.norm_range)
+    yn = Normalizer.fit(y, config.norm_range)
+    model = build_mlp(x.shape[1], y.shape[1], config, gen)
+    opt = _optimizer(config, model.parameters())
+    xz = torch.as_tensor(xn.transform(x), dtype=dtype)
+    yz = torch.as_tensor(yn.transform(y), dtype=dtype)
+    fit_t, held_t = torch.as_tensor(fit), torch.as_tensor(held)
+    xt, yt, xh, yh = xz[fit_t], yz[fit_t], xz[held_t], yz[held_t]
+    scale = torch.as_tensor(yn._scale, dtype=dtype)          # normalised units per mm
+    loss_fn = LOSSES[config.loss]
+    net = TrainedNetwork(model, xn, yn, config, TrainingHistory(np.empty(0), np.empty(0)))
+
+    def mm2(xs, ys) -> float:
+        with torch.no_grad():
+            return float((((model(xs) - ys) / scale) ** 2).mean()) if len(xs) else float("nan")
+
+    losses, train_mse, hold_mse, records = [], [], [], []
+    best, best_epoch, best_state, wait, step = np.inf, -1, None, 0, 0
+    reason = "no_holdout" if len(held) == 0 else "max_epochs"
+    for epoch in range(config.epochs):
+        model.train()
+        loss, step = train_epoch(model, opt, loss_fn, xt, yt, config, gen, step)
+        model.eval()
+        losses.append(loss)
+        train_mse.append(mm2(xt, yt))
+        hold_mse.append(mm2(xh, yh))
+        if monitor is not None:
+            records.append(monitor(net))
+        score = hold_mse[-1] if len(held) else train_mse[-1]
+        if not (np.isfinite(loss) and np.isfinite(score)):
+            reason = "diverged"
+            break
+        if score < best * (1.0 - config.min_delta) or best_state is None:
+            best, best_epoch, wait = score, epoch, 0
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        elif len(held):
+            wait += 1
+            if wait >= config.patience:
+                reason = "plateau"
+                break
+    if len(held) == 0 and reason != "diverged":
+        best_epoch = len(losses) - 1          # no stopping rule: keep the last weights
+    elif best_state is not None:
+        model.load_state_dict(best_state)
+    model.eval()
+    history = TrainingHistory(np.asarray(losses, float), np.full(len(losses), np.nan),
+                              np.asarray(train_mse, float), np.asarray(hold_mse, float),
+                              int(best_epoch), reason, int(len(held)))
+    log.debug("trained %s: %s after %d epochs (best %d)", config, reason, len(losses),
+              best_epoch)
+    return replace(net, history=history), records
+
+
 def train_network(x, y, config: NetworkConfig = NetworkConfig(), rng=None,
                   x_val=None, y_val=None, *, num_threads: int | None = 1) -> TrainedNetwork:
-    """Fit the network of ``config`` to map ``x`` (n, d_in) onto ``y`` (n, d_out).
+    """Fit the network of ``config`` to map ``x`` (n, d_in) onto ``y`` (n, d_out), to convergence.
+
+    A fraction ``config.holdout`` of the rows (drawn with ``rng``) is held out;
+    training stops when their MSE has not improved for ``config.patience``
+    epochs (at most ``config.epochs``) and keeps the weights of the best epoch.
+    Nothing but ``x`` and ``y`` decides anything.
 
     Parameters
     ----------
     x, y : array_like, shape (n, d_in) and (n, d_out)
         Training inputs and targets in data units (mm).
     config : NetworkConfig
-        Architecture and training hyperparameters.
+        Architecture, training and stopping hyperparameters.
     rng : int or numpy Generator, optional
-        Seeds the weight initialisation and the batch order; same seed, same network.
+        Seeds the holdout split, the weight initialisation and the batch order;
+        same seed, same network.
     x_val, y_val : array_like, optional
-        Validation set; its MSE (mm^2) is recorded after every epoch.
+        A validation set whose MSE (mm^2 per coordinate) is recorded after every
+        epoch in ``history.val_mse``; it never influences the training.
     num_threads : int or None
         Torch threads while training (restored afterwards); ``None`` keeps torch's.
 
     Returns
     -------
     TrainedNetwork
+        Its ``history`` holds the per-epoch training, holdout and validation
+        MSE, the epoch kept and the stop reason.
 
     Examples
     --------
     >>> x = np.linspace(0, 100, 64)[:, None]
-    >>> net = train_network(x, x + 1.0, NetworkConfig(epochs=5), rng=0)
-    >>> net.predict(x).shape, len(net.history.train_loss)
-    ((64, 1), 5)
+    >>> net = train_network(x, x + 1.0, NetworkConfig(epochs=5, holdout=0), rng=0)
+    >>> net.predict(x).shape, len(net.history.train_loss), net.history.stop_reason
+    ((64, 1), 5, 'no_holdout')
     """
     x, y = check_matrix("x", x), check_matrix("y", y)
     if y.shape[0] != x.shape[0]:
@@ -334,27 +521,18 @@ def train_network(x, y, config: NetworkConfig = NetworkConfig(), rng=None,
         if x_val.shape[0] != y_val.shape[0]:
             raise ValueError(f"y_val: expected {x_val.shape[0]} rows like x_val, "
                              f"got {y_val.shape[0]}")
+    monitor = (lambda net: mse(net.predict(x_val), y_val)) if has_val else None
     with torch_threads(num_threads):
-        return _train(x, y, config, torch_generator(rng), x_val if has_val else None, y_val)
+        net, val = fit_network(x, y, config, rng, monitor)
+    if has_val:
+        net = replace(net, history=replace(net.history, val_mse=np.asarray(val, float)))
+    return net
 
 
-def _train(x, y, config, gen, x_val, y_val) -> TrainedNetwork:
-    dtype = DTYPES[config.dtype]
-    xn = Normalizer.fit(x, config.norm_range)
-    yn = Normalizer.fit(y, config.norm_range)
-    model = build_mlp(x.shape[1], y.shape[1], config, gen)
-    opt = _optimizer(config, model.parameters())
-    xt = torch.as_tensor(xn.transform(x), dtype=dtype)
-    yt = torch.as_tensor(yn.transform(y), dtype=dtype)
-    net = TrainedNetwork(model, xn, yn, config, TrainingHistory(np.empty(0), np.empty(0)))
-    losses, val = np.full(config.epochs, np.nan), np.full(config.epochs, np.nan)
-    step = 0
-    for epoch in range(config.epochs):
-        model.train()
-        losses[epoch], step = train_epoch(model, opt, LOSSES[config.loss], xt, yt, config, gen, step)
-        if x_val is not None:
-            model.eval()
-            val[epoch] = mse(net.predict(x_val), y_val)
-    log.debug("trained %s: final loss %.3g", config, losses[-1])
-    model.eval()
-    return replace(net, history=TrainingHistory(losses, val))
+#: The paper's network and training (Sect. 2): two hidden layers of 50, tanh +
+#: linear, mean absolute error, Adam with staircase exponential decay, min-max
+#: normalised data; here with the holdout stopping rule and the decay's floor.
+PAPER_CONFIG = NetworkConfig()
+#: The same 2 x 50 tanh network fitted by full-batch L-BFGS on the MSE, for small
+#: data sets where a second-order method converges in seconds.
+LBFGS_CONFIG = NetworkConfig(loss="mse", optimizer="lbfgs", epochs=5000, patience=100)

@@ -22,26 +22,58 @@ def rms(a, b):
 
 def test_lowers_test_error(split):
     train, test = split
-    res = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, epochs=150)
     before = rms(test.ideal_position, test.measured_position)
+    # the non-parametric default (sin/cos of the joints -> residual) helps ...
+    res = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0)
     after = rms(res.predict(test.q), test.measured_position)
-    assert after < 0.4 * before
+    assert after < 0.85 * before
     assert res.method == "nn" and res.robot is ROBOT and res.nominal is ROBOT
-    assert res.seconds > 0
+    assert res.seconds > 0 and res.converged and not res.info["model_informed"]
+    # ... and the model-informed Jacobian inputs help far more
+    informed = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, inputs="jacobian")
+    assert rms(informed.predict(test.q), test.measured_position) < 0.4 * before
+    assert informed.info["model_informed"]
+
+
+def test_paper_network_converges_by_default():
+    """The paper's mapping P_i -> P_m, 2 x 50 tanh, 315 poses: stops on its own plateau."""
+    data = robocal.make_dataset(ROBOT, TRUE, 366, rng=4)
+    train, test = paper_split(data, rng=5)
+    res = robocal.calibrate(ROBOT, train.q, train.measured_position, method="nn",
+                            inputs="pose", target="pose", hidden=(50, 50), rng=0)
+    assert res.info["stop_reason"] == "plateau"
+    best = res.info["best_epoch"]
+    assert len(res.history["train_mse"]) - best - 1 == res.info["config"].patience
+    assert res.info["n_holdout"] == round(0.15 * 315)
+    assert res.info["n_train"] == 315
+    # the kept weights are the holdout minimum, not the last epoch
+    assert res.history["holdout_mse"][best] == np.nanmin(res.history["holdout_mse"])
+
+
+def test_paper_adam_training_does_not_freeze():
+    """The staircase decay is floored: the learning rate never falls below min_learning_rate."""
+    cfg = robocal.nn.PAPER_CONFIG
+    assert cfg.learning_rate_at(10**7) == cfg.min_learning_rate > 0
+    assert (cfg.hidden, cfg.activation, cfg.loss, cfg.optimizer) == ((50, 50), "tanh", "mae",
+                                                                    "adam")
 
 
 def test_history_per_epoch(split):
     train, test = split
     res = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, q_val=test.q,
                        measured_val=test.measured, **FAST)
-    for key in ("train_mse", "val_mse", "seconds", "train_loss"):
-        assert res.history[key].shape == (FAST["epochs"],)
+    n = len(res.history["train_mse"])
+    assert 1 <= n <= FAST["epochs"]
+    for key in ("train_mse", "holdout_mse", "val_mse", "seconds", "train_loss"):
+        assert res.history[key].shape == (n,)
     assert np.isfinite(res.history["val_mse"]).all()
-    assert res.history["train_mse"][-1] < res.history["train_mse"][0]
-    # the recorded validation MSE is the mean squared distance of predict()
-    assert res.history["val_mse"][-1] == pytest.approx(
+    assert np.isfinite(res.history["holdout_mse"]).all()
+    best = res.info["best_epoch"]
+    assert res.history["train_mse"][best] < res.history["train_mse"][0]
+    # the recorded validation MSE at the kept epoch is the mean squared distance of predict()
+    assert res.history["val_mse"][best] == pytest.approx(
         robocal.position_errors(res.predict(test.q), test.measured_position)["mse"], rel=1e-9)
-    assert res.train_mse == res.history["train_mse"][-1]
+    assert res.train_mse == res.history["train_mse"][best]
     no_val = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, **FAST)
     assert np.isnan(no_val.history["val_mse"]).all()
 
@@ -82,7 +114,7 @@ def test_residual_beats_pose_to_pose(split):
     fits = {t: calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, target=t,
                             inputs="pose", epochs=100) for t in ("pose", "residual")}
     err = {t: rms(f.predict(test.q), test.measured_position) for t, f in fits.items()}
-    assert err["residual"] < 0.3 * err["pose"]
+    assert err["residual"] < 0.5 * err["pose"]
 
 
 def test_features():
@@ -152,7 +184,7 @@ def test_too_few_samples():
 
 
 @pytest.mark.parametrize("name, value", [("inputs", "quaternion"), ("target", "delta"),
-                                         ("activation", "swish"), ("optimizer", "lbfgs"),
+                                         ("activation", "swish"), ("optimizer", "newton"),
                                          ("loss", "hinge")])
 def test_unknown_option_values(split, name, value):
     train, _ = split

@@ -22,7 +22,7 @@ def _problem(seed=0, n=128):
 # ------------------------------------------------------------------ config
 
 @pytest.mark.parametrize("field, bad", [("activation", "tanhh"), ("output_activation", "soft"),
-                                        ("loss", "l3"), ("optimizer", "lbfgs"), ("dtype", "int8")])
+                                        ("loss", "l3"), ("optimizer", "newton"), ("dtype", "int8")])
 def test_unknown_names_list_valid_choices(field, bad):
     with pytest.raises(ValueError, match=field) as err:
         N.NetworkConfig(**{field: bad})

@@ -155,23 +155,33 @@ def gauss_newton_step(robot, errors, q, target, rank) -> np.ndarray:
 
 def fit_lm(problem: Problem, rng=None, max_nfev=100, tol=1e-15, refine=3) -> Fit:
     """Levenberg-Marquardt on the identifiable ``free`` parameters, then
-    ``refine`` Gauss-Newton steps on the whole table restricted to the
+    up to ``refine`` Gauss-Newton steps on the whole table restricted to the
     identifiable subspace (the ``free`` set's null directions are exact only
     to first order, so the minimal model alone stops near 1e-8 mm on
-    noise-free data; the refinement reaches machine precision)."""
+    noise-free data; the refinement reaches machine precision). A step that
+    does not lower the training MSE is not taken, and the history's last
+    ``train_mse`` is the fit of the returned table."""
+    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 0:
+        raise ValueError(f"refine: expected an integer >= 0 (Gauss-Newton steps), got {refine!r}")
     free = problem.ident.free
     hist = {"train_mse": [], "val_mse": [], "seconds": []}
     t0 = time.perf_counter()
     e, sol = _lm_free(problem, free, hist, t0, max_nfev, tol)
-    last, prev = np.inf, e
-    for _ in range(int(refine) + 1):
-        new, r2 = gauss_newton_step(problem.robot, e, problem.q, problem.target,
-                                    problem.ident.rank)
-        if r2 >= last * (1 - 1e-9):   # the last step gained nothing: undo it, stop
-            e = prev if r2 > last else e
+
+    def fit_mse(errors):
+        return float(population_mse(problem.robot, errors[None], problem.q, problem.target)[0])
+
+    best = fit_mse(e)
+    for _ in range(int(refine)):
+        new, _ = gauss_newton_step(problem.robot, e, problem.q, problem.target,
+                                   problem.ident.rank)
+        trial = fit_mse(new)
+        if not trial < best * (1 - 1e-9):   # a step that gains nothing is not taken
             break
-        prev, e, last = e, new, r2
+        e, best = new, trial
         _record_lm(problem, e, hist, t0)
+    if not hist["train_mse"] or hist["train_mse"][-1] != best:
+        _record_lm(problem, e, hist, t0)      # the history ends at what is returned
     names = tuple(str(s) for s in np.asarray(error_names(problem.robot.n_joints))[free])
     return Fit(e, hist, names, {"nfev": int(sol.nfev), "njev": int(sol.njev or 0),
                                 "status": int(sol.status), "message": str(sol.message),

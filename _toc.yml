@@ -14,6 +14,7 @@ parts:
       - file: book/07_real_ur10
       - file: book/08_beyond_the_paper
       - file: book/09_summary
+      - file: book/howto_own_robot
   - caption: Back matter
     chapters:
       - file: book/10_appendix

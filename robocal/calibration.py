@@ -25,10 +25,15 @@ from .calibration_methods import Fit, Problem, fit_de, fit_ga, fit_lm, mse
 from .calibration_hybrid import fit_hybrid
 from .calibration_nn import fit_nn
 from .dataset import sample_joints
-from .frames import apply_frames, estimate_frames, fit_frames
+from .frames import FrameFit, apply_frames, estimate_frames, fit_frames
 from .identify import Identifiability, identifiability
+from .robot_file import check_rigid
 from .kinematics import (METRE_LIMIT_MM, SerialRobot, as_real_array,  # noqa: F401
                          check_joints, check_limits, check_millimetres, check_positions)
+
+
+#: The frame trap: measurements farther than this RMS (mm) from the modelled flange warn.
+FRAME_TRAP_MM = 100.0
 
 
 def _fit_frames(problem, rng=None, **options) -> Fit:
@@ -205,13 +210,18 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         For the population methods (lm is deterministic).
     q_val, measured_val : optional
         A validation set (same forms); its MSE is recorded in the history.
-    base, tool : None or "estimate"
+    base, tool : None, "estimate" or (4, 4) array
         None (default): the robot's own base and flange frames hold (simulated
         data). "estimate" (both): the measurements are a probe in a tracker's
         frame; :func:`robocal.estimate_frames` first identifies the tracker ->
         base transform and the probe offset in the flange frame from the
         training poses, then the method calibrates that framed robot
-        (``info["frames"]`` holds the :class:`robocal.FrameFit`).
+        (``info["frames"]`` holds the :class:`robocal.FrameFit`). A known
+        frame as a rigid transform (4, 4) mm: ``base`` = the robot's world
+        frame in the measuring frame (used as ``base @ robot.base``),
+        ``tool`` = the measured point's frame in the flange frame
+        (``robot.flange @ tool``); either may be None (identity), and
+        ``info["frames_given"]`` records them.
     **options
         Method options: lm -- ``max_nfev``, ``ftol``...; ga -- ``population``
         (30), ``generations``, ``max_seconds``, ``target`` (training MSE,
@@ -239,7 +249,11 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
     -----
     UserWarning
         Duplicated poses (rows listed): they are kept as repeat measurements
-        but do not count as new poses.
+        but do not count as new poses. And the frame trap: measurements more
+        than :data:`FRAME_TRAP_MM` RMS from where the given frames put the
+        flange (positions in a tracker's frame, or an unknown tool), with the
+        hint to pass ``base="estimate", tool="estimate"`` (not for the
+        "frames" method, which estimates them).
 
     Examples
     --------
@@ -255,13 +269,19 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
     t0 = time.perf_counter()
     framed, frames = _estimated_frames(robot, q, measured, base, tool)
     problem = make_problem(framed, q, measured, q_val, measured_val)
+    if not isinstance(frames, FrameFit) and method != "frames":
+        _warn_frame_trap(problem)
     fit = _run_method(method, problem, rng, options)
     seconds = time.perf_counter() - t0
     if not isinstance(fit, Fit):   # a method with its own result type
         return dataclasses.replace(fit, seconds=seconds)
     history = {k: np.asarray(v, dtype=float) for k, v in fit.history.items()}
     calibrated = fit.robot if fit.robot is not None else framed.with_errors(fit.errors)
-    info = dict(fit.info) if frames is None else {**fit.info, "frames": frames}
+    info = dict(fit.info)
+    if isinstance(frames, FrameFit):
+        info["frames"] = frames
+    elif frames is not None:
+        info["frames_given"] = frames
     return CalibrationResult(method, calibrated, robot, np.array(fit.errors), history,
                              seconds, problem.ident, tuple(fit.parameters), info)
 
@@ -277,15 +297,46 @@ def _run_method(method: str, problem: Problem, rng, options: dict):
                          "docstring of calibrate for the options of each method") from None
 
 
+def _is_estimate(x) -> bool:
+    return isinstance(x, str) and x == "estimate"
+
+
+def _describe(x) -> str:
+    return repr(x) if x is None or isinstance(x, str) else f"an array of shape {np.shape(x)}"
+
+
+def _warn_frame_trap(problem) -> None:
+    """Warn when the measurements sit far (> FRAME_TRAP_MM RMS) from the model's flange."""
+    d = problem.robot.fk(problem.q)[:, :3, 3] - problem.target
+    rms = float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+    if rms > FRAME_TRAP_MM:
+        warnings.warn(f"measured: the measurements lie {rms:.0f} mm RMS from where the robot's "
+                      f"base and flange frames put the flange (more than {FRAME_TRAP_MM:g} mm); "
+                      "positions in a measuring device's frame or an unknown tool look like "
+                      "this -- pass base='estimate', tool='estimate' to identify the frames "
+                      "(or the known frames as 4x4 arrays)", UserWarning, stacklevel=3)
+
+
 def _estimated_frames(robot, q, measured, base, tool):
-    """The robot to calibrate: as given, or with estimated tracker and probe frames."""
+    """The robot to calibrate: as given, with known (4, 4) frames, or with estimated
+    tracker and probe frames. Returns (robot, None | FrameFit | dict of given frames)."""
     if base is None and tool is None:
         return robot, None
-    if base != "estimate" or tool != "estimate":
-        raise ValueError(f"base, tool: expected both None or both 'estimate', "
-                         f"got {base!r}, {tool!r}")
+    if _is_estimate(base) != _is_estimate(tool):
+        raise ValueError(f"base, tool: 'estimate' identifies both frames together; pass "
+                         f"both as 'estimate', got base={_describe(base)}, tool={_describe(tool)}")
     if not isinstance(robot, SerialRobot):
         raise ValueError(f"robot: expected a SerialRobot, got {type(robot).__name__}")
+    if not _is_estimate(base):
+        given = {}
+        for name, T in (("base", base), ("tool", tool)):
+            if isinstance(T, str):
+                raise ValueError(f"{name}: expected None, 'estimate' or a rigid transform "
+                                 f"(4, 4) mm, got {T!r}")
+            given[name] = np.eye(4) if T is None else check_rigid(T, name)
+        framed = SerialRobot(robot.mdh, given["base"] @ robot.base, robot.flange @ given["tool"],
+                             robot.limits, robot.joint_sign, robot.name)
+        return framed, given
     qq = _joints(robot, q, "q")
     frames = estimate_frames(robot, qq, _positions(measured, len(qq), "measured"))
     return apply_frames(robot, frames.base, frames.tool), frames

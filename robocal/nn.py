@@ -270,6 +270,8 @@ class TrainingHistory:
         before it are kept).
     n_holdout : int
         Rows held out.
+    holdout_rows : array of int or None
+        Their indices in the training data (sorted).
     """
 
     train_loss: np.ndarray
@@ -279,6 +281,7 @@ class TrainingHistory:
     best_epoch: int = -1
     stop_reason: str = "max_epochs"
     n_holdout: int = 0
+    holdout_rows: np.ndarray | None = None
 
     @property
     def converged(self) -> bool:
@@ -469,7 +472,7 @@ def fit_network(x, y, config: NetworkConfig, rng=None, monitor=None):
     model.eval()
     history = TrainingHistory(np.asarray(losses, float), np.full(len(losses), np.nan),
                               np.asarray(train_mse, float), np.asarray(hold_mse, float),
-                              int(best_epoch), reason, int(len(held)))
+                              int(best_epoch), reason, int(len(held)), held)
     log.debug("trained %s: %s after %d epochs (best %d)", config, reason, len(losses),
               best_epoch)
     return replace(net, history=history), records

@@ -1,0 +1,7 @@
+"""``python -m robocal``: the command line (:mod:`robocal.cli`)."""
+import sys
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())

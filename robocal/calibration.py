@@ -106,12 +106,26 @@ class CalibrationResult:
         """Identified parameter combinations (free name -> what it absorbs)."""
         return dict(self.identifiability.combinations)
 
+    @property
+    def framed_nominal(self) -> SerialRobot:
+        """The nominal table in the frame of the measurements: ``nominal`` with the
+        estimated (``info["frames"]``) or given (``info["frames_given"]``) base and
+        tool frames; ``nominal`` itself when none were used."""
+        frames = self.info.get("frames")
+        if frames is not None:
+            return apply_frames(self.nominal, frames.base, frames.tool)
+        given = self.info.get("frames_given")
+        if given is not None:
+            return _with_frames(self.nominal, given["base"], given["tool"])
+        return self.nominal
+
     def compensate(self, q_nominal, targets=None, **options) -> np.ndarray:
         """Joint commands (N, n) rad that make this model land on ``targets``
-        (N, 3) mm (default: the nominal positions of ``q_nominal``); see
+        (N, 3) mm in the frame of the measurements (default: where the framed
+        nominal model puts ``q_nominal``, :attr:`framed_nominal`); see
         :func:`robocal.compensation.compensate`."""
         from .compensation import compensate
-        return compensate(self, self.nominal, q_nominal, targets, **options)
+        return compensate(self, self.framed_nominal, q_nominal, targets, **options)
 
 
 def position_errors(predicted, measured) -> dict:
@@ -317,6 +331,12 @@ def _warn_frame_trap(problem) -> None:
                       "(or the known frames as 4x4 arrays)", UserWarning, stacklevel=3)
 
 
+def _with_frames(robot, base, tool) -> SerialRobot:
+    """``robot`` seen from a measuring frame: ``base @ robot.base``, ``robot.flange @ tool``."""
+    return SerialRobot(robot.mdh, base @ robot.base, robot.flange @ tool, robot.limits,
+                       robot.joint_sign, robot.name)
+
+
 def _estimated_frames(robot, q, measured, base, tool):
     """The robot to calibrate: as given, with known (4, 4) frames, or with estimated
     tracker and probe frames. Returns (robot, None | FrameFit | dict of given frames)."""
@@ -334,9 +354,7 @@ def _estimated_frames(robot, q, measured, base, tool):
                 raise ValueError(f"{name}: expected None, 'estimate' or a rigid transform "
                                  f"(4, 4) mm, got {T!r}")
             given[name] = np.eye(4) if T is None else check_rigid(T, name)
-        framed = SerialRobot(robot.mdh, given["base"] @ robot.base, robot.flange @ given["tool"],
-                             robot.limits, robot.joint_sign, robot.name)
-        return framed, given
+        return _with_frames(robot, given["base"], given["tool"]), given
     qq = _joints(robot, q, "q")
     frames = estimate_frames(robot, qq, _positions(measured, len(qq), "measured"))
     return apply_frames(robot, frames.base, frames.tool), frames

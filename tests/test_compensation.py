@@ -131,3 +131,27 @@ def test_bad_input():
         compensate(model, ROBOT, q, orientation="tool")
     with pytest.raises(ValueError, match="iterations"):
         compensate(model, ROBOT, q, iterations=0)
+
+
+@pytest.mark.parametrize("method", ["lm", "frames"])
+def test_compensation_in_the_tracker_frame(method):
+    """With estimated frames the commands land on targets given in the tracker's frame."""
+    nominal = robocal.kr6r900()
+    true = nominal.with_errors(robocal.random_errors(nominal, rng=3))
+    tracker = robocal.xyzrpy_to_pose([2500.0, -800.0, 400.0, 0.1, -0.2, 2.0])
+    probe = np.eye(4)
+    probe[:3, 3] = [10.0, -5.0, 90.0]
+    seen = robocal.apply_frames(true, tracker, probe[:3, 3])
+    q = robocal.sample_joints(nominal, 150, rng=4)
+    measured = seen.fk(q)[:, :3, 3]
+    kw = {} if method == "frames" else {"base": "estimate", "tool": "estimate"}
+    res = robocal.calibrate(nominal, q, measured, method=method, **kw)
+    q_new = robocal.sample_joints(nominal, 40, rng=5)
+    # default targets: where the framed nominal model puts q_new, in the tracker frame
+    targets = res.framed_nominal.fk(q_new)[:, :3, 3]
+    cmd = res.compensate(q_new)
+    reach = np.linalg.norm(res.predict(cmd) - targets, axis=1)
+    assert reach.max() < 1e-6
+    assert np.median(np.abs(cmd - q_new)) < 0.02    # a correction, not another configuration
+    cmd2 = res.compensate(q_new, targets)
+    np.testing.assert_allclose(cmd2, cmd, atol=1e-9)

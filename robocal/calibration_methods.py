@@ -17,8 +17,10 @@ The two population methods search, by default, the *identifiable
 coordinates*: the error table is ``errors = M @ z`` where the columns of
 ``M`` are the identifiable directions of the (bound-scaled) Jacobian at the
 nominal robot divided by their singular values, so every gene moves the
-positions about equally.  ``encoding="raw"`` searches the 4n table errors
-directly inside the bounds box, as the paper did.
+positions about equally; building ``M`` needs the identification Jacobian.
+``encoding="raw"`` searches the 4n table errors directly inside the bounds
+box: the paper's genes, though not the paper's GA (that is
+:func:`robocal.evolve_paper`).
 """
 from __future__ import annotations
 

@@ -14,7 +14,10 @@ import numpy as np
 from .kinematics import SerialRobot, as_real_array, check_joints
 
 TRACKER_NOISE_MM = 0.018  # FARO ION, the paper's laser tracker
-PAPER_ERROR_RANGE = (1e-8, 1e-2)  # the paper's range of parameter errors (mm / rad)
+#: The paper's range [1e-8, 1e-2] (Sect. 3): the range in which its GA *initialises*
+#: its individuals (24 numbers each). The paper does not state the size of the errors
+#: of its simulated robot; this is no error model (``robocal.paper.GA_INIT_RANGE``).
+PAPER_ERROR_RANGE = (1e-8, 1e-2)
 PAPER_SPLIT = (315, 51)  # the paper's 366 poses: training / test
 
 
@@ -86,8 +89,10 @@ def random_errors(robot: SerialRobot, rng=None, angle: float = 0.0015, length: f
         Scale of the a and d errors, mm. Default 0.5 mm.
     distribution : {"normal", "uniform"}
 
-    The paper draws errors from [1e-8, 1e-2] (``PAPER_ERROR_RANGE``); the
-    defaults here are typical of a real industrial arm instead.
+    The paper does not give the size of its simulated robot's errors (its
+    [1e-8, 1e-2], ``PAPER_ERROR_RANGE``, is the initialisation range of its
+    GA's individuals); the defaults here are typical of a real industrial arm.
+    :func:`make_scaled_dataset` scales a table to a given before-calibration error.
 
     >>> from robocal import kr6r900
     >>> random_errors(kr6r900(), rng=0).shape
@@ -207,3 +212,112 @@ def make_train_test(nominal: SerialRobot, true: SerialRobot, n_train: int, n_tes
     rng = np.random.default_rng(rng)
     train = make_dataset(nominal, true, n_train, rng, noise, box)
     return train, make_dataset(nominal, true, n_test, rng, noise, box)
+
+
+# --- error magnitude matched to a "before calibration" value --------------------------
+
+#: Readings of a "mean squared error" of position differences d = P_m - P_i (N, 3) mm:
+#: the mean over poses and axes of d^2 (mm^2), the mean over poses of |d|^2 (mm^2),
+#: and the root of the latter (mm). The same strings as ``robocal.paper.MSE_UNIT_READINGS``.
+MSE_READINGS = ("per-axis mm^2", "per-pose mm^2", "RMS mm")
+
+
+def error_measure(diff, reading: str = "per-axis mm^2") -> float:
+    """One number for position differences ``diff`` (N, 3) mm under a :data:`MSE_READINGS` reading.
+
+    >>> d = np.array([[1.0, 2.0, 2.0], [0.0, 0.0, 3.0]])
+    >>> [error_measure(d, r) for r in MSE_READINGS]
+    [3.0, 9.0, 3.0]
+    """
+    d = as_real_array(diff, "diff", "position differences (N, 3) mm")
+    if d.ndim != 2 or d.shape[1] != 3 or len(d) == 0:
+        raise ValueError(f"diff: expected position differences (N, 3) mm, got shape {d.shape}")
+    per_pose = float(np.mean(np.sum(d * d, axis=1)))
+    if reading == "per-axis mm^2":
+        return per_pose / 3
+    if reading == "per-pose mm^2":
+        return per_pose
+    if reading == "RMS mm":
+        return float(np.sqrt(per_pose))
+    raise ValueError(f"reading: expected one of {MSE_READINGS}, got {reading!r}")
+
+
+def make_scaled_dataset(nominal: SerialRobot, errors, n, before: float,
+                        reading: str = "per-axis mm^2", rng=None,
+                        noise: float = TRACKER_NOISE_MM, box=None):
+    """A data set whose *before-calibration* error is exactly ``before`` under ``reading``.
+
+    Samples ``n`` poses and the tracker noise once (with ``rng``, in the order of
+    :func:`make_dataset`, so ``scale == 1`` reproduces ``make_dataset`` with the
+    same seed), then finds the factor ``scale`` for which the true robot
+    ``nominal.with_errors(scale * errors)`` gives measured positions with
+    ``error_measure(measured - ideal, reading) == before`` (Brent's method on
+    the scale, relative tolerance 1e-12). The *direction* of the error table is
+    kept, only its size changes.
+
+    Parameters
+    ----------
+    nominal : SerialRobot
+    errors : (n_joints, 4) array
+        The error table to scale (rad, mm), e.g. from :func:`random_errors`.
+    n : int or (N, n_joints) array
+        Number of poses (or the joints, rad).
+    before : float
+        The wanted before-calibration value, in the unit of ``reading``.
+    reading : str
+        One of :data:`MSE_READINGS`.
+    rng, noise, box
+        As for :func:`make_dataset`.
+
+    Returns
+    -------
+    (Dataset, SerialRobot, float)
+        The data, the true robot and the scale.
+
+    Raises
+    ------
+    ValueError
+        When ``before`` lies below what the noise alone gives, or cannot be reached.
+
+    >>> from robocal import kr6r900
+    >>> r = kr6r900()
+    >>> data, true, s = make_scaled_dataset(r, random_errors(r, rng=1), 50, 7.92, rng=2)
+    >>> round(error_measure(data.error), 9)
+    7.92
+    """
+    from scipy.optimize import brentq
+
+    errors = as_real_array(errors, "errors", f"an error table ({nominal.n_joints}, 4) rad/mm")
+    if errors.shape != (nominal.n_joints, 4) or not np.isfinite(errors).all() or not errors.any():
+        raise ValueError(f"errors: expected a finite, non-zero table ({nominal.n_joints}, 4), "
+                         f"got shape {errors.shape}")
+    before = float(before)
+    if not (np.isfinite(before) and before > 0):
+        raise ValueError(f"before: expected a value > 0, got {before!r}")
+    noise = _scale("noise", noise, "mm")
+    rng = np.random.default_rng(rng)
+    if not (isinstance(n, (list, tuple)) or (isinstance(n, np.ndarray) and n.ndim > 0)):
+        q = sample_joints(nominal, n, rng, box)
+    else:
+        q = check_joints(n, nominal.n_joints, "n")
+    ideal = nominal.fk(q)
+    shift = rng.normal(scale=noise, size=(len(q), 3)) if noise else np.zeros((len(q), 3))
+
+    def measured(scale):
+        T = nominal.with_errors(scale * errors).fk(q)
+        T[..., :3, 3] += shift
+        return T
+
+    def gap(scale):
+        return error_measure(measured(scale)[:, :3, 3] - ideal[:, :3, 3], reading) - before
+
+    if gap(0.0) >= 0:
+        raise ValueError(f"before: {before} is not above what the noise alone gives "
+                         f"({gap(0.0) + before:.3g}, {reading})")
+    hi = 1.0
+    while gap(hi) < 0:
+        hi *= 2.0
+        if hi > 1e6:
+            raise ValueError(f"before: {before} ({reading}) cannot be reached by scaling errors")
+    scale = brentq(gap, 0.0 if hi == 1.0 else hi / 2, hi, xtol=1e-15, rtol=1e-12)
+    return Dataset(q, ideal, measured(scale)), nominal.with_errors(scale * errors), float(scale)

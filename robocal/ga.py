@@ -1,9 +1,8 @@
-"""A small, generic, real-coded genetic algorithm (minimisation).
+"""Two real-coded genetic algorithms (minimisation): robocal's and the paper's.
 
-The main loop :func:`evolve` follows the pseudocode of the paper
-(Turković, Švaco and Jerbić, 2020)::
+:func:`evolve` is robocal's GA. It is *not* the paper's algorithm; its loop is ::
 
-    population = initialise()
+    population = initialise()                          # uniform in the bounds
     fitness    = evaluate(population)
     repeat until a stopping rule fires:
         parents  = selection(population, fitness)      # tournaments
@@ -12,19 +11,38 @@ The main loop :func:`evolve` follows the pseudocode of the paper
         fitness_children = evaluate(children)
         population = elitism(population, children)     # keep the best
 
+It departs from the pseudocode of Turković, Švaco and Jerbić (2020, Sect. 2)
+in the operator order (recombination before mutation, where the paper
+mutates the selected individuals and then recombines them), in keeping an
+elite, and in its mutation step, which follows the population's spread and
+adapts to the success of the elite. Used for calibration
+(:func:`robocal.calibrate` with ``method="ga"``) it searches, by default,
+Jacobian-whitened identifiable coordinates instead of the 24 table errors,
+which needs the identification Jacobian of the nominal model.
+
+:func:`evolve_paper` is the paper's GA as literally as its text allows: the
+genes are the raw unknowns, initialised uniformly in ``[1e-8, 1e-2]``
+(Sect. 3), a population of 30, and per generation selection -> mutation ->
+recombination -> evaluation, the new population replacing the old one
+(:data:`robocal.paper.GA_OPERATOR_ORDER`); no elitism and a fixed mutation
+step, because the paper mentions neither. What the paper leaves open (the
+kinds of selection, crossover and mutation, and their sizes) is a documented
+choice of ours (:data:`PAPER_GA_DEFAULTS`).
+
 The operators carry DEAP-like names (``sel_tournament``, ``cx_blend``,
 ``cx_sbx``, ``mut_gaussian``) but work on whole populations at once: a
 population is an array ``(pop, genes)`` and ``evaluate`` receives the whole
 array and returns ``(pop,)`` fitness values, so one batched model call (or a
 parallel ``map``, see :func:`mapped`) scores a generation.
 
-The mutation step is tied to the population: per gene it is a multiplier
-times the population's spread (standard deviation), so it shrinks as the
-population converges.  The multiplier adapts to the success of the elite:
-it grows after a generation whose best child beat the best individual so far
-and shrinks otherwise (Rechenberg's 1/5th success rule is available too).
-Without this feedback (a fixed, decaying step) the GA stalls far from the
-optimum on badly conditioned problems such as robot calibration.
+In :func:`evolve` the mutation step is tied to the population: per gene it
+is a multiplier times the population's spread (standard deviation), so it
+shrinks as the population converges.  The multiplier adapts to the success
+of the elite: it grows after a generation whose best child beat the best
+individual so far and shrinks otherwise (Rechenberg's 1/5th success rule is
+available too).  Without this feedback (a fixed, decaying step) the GA
+stalls far from the optimum on badly conditioned problems such as robot
+calibration.
 
 Genes are in whatever units ``evaluate`` expects; bounds have the same units.
 """
@@ -35,14 +53,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .ga_operators import (CROSSOVERS, cx_blend, cx_line, cx_sbx, init_uniform, mapped,
-                           mut_correlated, mut_gaussian, one_fifth_rule, repair_reflect,
-                           sel_best, sel_tournament)
+from .ga_operators import (CROSSOVERS, cx_blend, cx_line, cx_sbx, cx_uniform, init_uniform,
+                           mapped, mut_correlated, mut_gaussian, one_fifth_rule, repair_reflect,
+                           sel_best, sel_tournament, sel_truncation)
 
 __all__ = [
-    "GAOptions", "GAResult", "evolve", "mapped", "init_uniform", "sel_tournament",
-    "sel_best", "cx_blend", "cx_line", "cx_sbx", "mut_gaussian", "mut_correlated",
-    "repair_reflect", "one_fifth_rule",
+    "GAOptions", "GAResult", "evolve", "evolve_paper", "PAPER_GA_DEFAULTS", "mapped",
+    "init_uniform", "sel_tournament", "sel_truncation", "sel_best", "cx_blend", "cx_line",
+    "cx_sbx", "cx_uniform", "mut_gaussian", "mut_correlated", "repair_reflect",
+    "one_fifth_rule",
 ]
 
 
@@ -208,7 +227,7 @@ def _check(lower, upper, opts):
 
 
 def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, **options):
-    """Minimise ``evaluate`` with the genetic algorithm described above.
+    """Minimise ``evaluate`` with robocal's genetic algorithm (module docstring).
 
     Parameters
     ----------
@@ -283,3 +302,145 @@ def _record(hist, fit, step, seconds, monitor, pop):
     hist["seconds"].append(seconds)
     if monitor is not None:
         hist["monitor"].append(float(monitor(pop[np.argmin(fit)])))
+
+
+# --------------------------------------------------------------------------- the paper's GA
+#: Settings of :func:`evolve_paper`. From the paper: ``population`` 30 and
+#: ``init_range`` [1e-8, 1e-2] (Sect. 3). Ours, because the paper gives none:
+#: ``n_best`` (truncation selection of the best half), ``sigma`` (a fixed Gaussian
+#: mutation step in gene units, 1 % of the initialisation width), ``mut_prob``
+#: (every gene mutates) and ``cx_indpb`` (uniform crossover of consecutive pairs).
+PAPER_GA_DEFAULTS = {"population": 30, "init_range": (1e-8, 1e-2), "n_best": 15,
+                     "sigma": 1e-4, "mut_prob": 1.0, "cx_indpb": 0.5}
+
+
+def evolve_paper(evaluate, genes, rng=None, generations=1000, population=30,
+                 init_range=(1e-8, 1e-2), n_best=None, sigma=1e-4, mut_prob=1.0,
+                 cx_indpb=0.5, target=None, max_seconds=None, monitor=None,
+                 monitor_every=1, monitor_target=None) -> GAResult:
+    """Minimise ``evaluate`` with the paper's GA, read literally (module docstring).
+
+    Generation ``t`` (the pseudocode of Sect. 2):
+
+    1. selection: ``P'`` -- ``population`` individuals drawn uniformly from the
+       ``n_best`` best of ``P(t-1)`` (truncation: "the selected individuals are
+       the best performing ones", Sect. 2);
+    2. mutation: ``P''`` -- Gaussian noise ``N(0, sigma^2)`` added to each gene
+       of ``P'`` with probability ``mut_prob`` (a fixed step: no adaptation);
+    3. recombination: ``P'''`` -- uniform crossover of consecutive pairs of
+       ``P''`` (each gene swapped with probability ``cx_indpb``);
+    4. evaluation of ``P'''``, which becomes ``P(t)`` (no elitism).
+
+    The genes are the unknowns themselves (no encoding, no Jacobian); only the
+    initial population is confined to ``init_range``, later generations are
+    unbounded.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``(pop, genes) -> (pop,)`` fitness, lower is better.
+    genes : int
+        Number of genes (24 for the KR 6's MDH errors).
+    rng : seed or numpy Generator
+    generations : int
+        ``T`` of the pseudocode: the most generations.
+    population : int
+        Individuals per generation, even (the paper: 30).
+    init_range : (low, high)
+        Uniform initialisation range of every gene (the paper: [1e-8, 1e-2]).
+    n_best, sigma, mut_prob, cx_indpb
+        Operator settings the paper does not give (:data:`PAPER_GA_DEFAULTS`);
+        ``n_best`` defaults to half the population.
+    target : float, optional
+        Stop once the best fitness of a generation is <= ``target``.
+    max_seconds : float, optional
+        Stop after this wall-clock time.
+    monitor : callable, optional
+        ``individual (genes,) -> float`` evaluated on the generation's best
+        individual every ``monitor_every`` generations (e.g. a test error).
+    monitor_target : float, optional
+        Stop once a monitored value is <= ``monitor_target`` (to count the
+        generations until, e.g., the test error reaches a given value).
+
+    Returns
+    -------
+    GAResult
+        ``best``/``fitness``: the best individual ever evaluated (the last
+        population need not hold it, there being no elitism). ``history``:
+        per generation (0 = the initial population) "best" (best fitness of
+        that generation, not monotone), "mean", "seconds"; with a monitor
+        also "monitor_generation" and "monitor" (the checked generations).
+        ``stop_reason``: "generations", "target", "monitor_target" or
+        "max_seconds".
+
+    Examples
+    --------
+    >>> sphere = lambda p: np.sum((p - 0.005) ** 2, axis=1)
+    >>> res = evolve_paper(sphere, 3, rng=0, generations=300)
+    >>> bool(res.fitness < 1e-3 * res.history["best"][0])
+    True
+    """
+    genes, generations, population = int(genes), int(generations), int(population)
+    n_best = population // 2 if n_best is None else int(n_best)
+    if genes < 1 or generations < 0 or population < 2 or population % 2:
+        raise ValueError(f"genes >= 1, generations >= 0 and an even population >= 2 expected, "
+                         f"got {genes}, {generations}, {population}")
+    if not 1 <= n_best <= population:
+        raise ValueError(f"n_best: expected 1 <= n_best <= population, got {n_best}")
+    low, high = (float(v) for v in init_range)
+    if not (np.isfinite(low) and np.isfinite(high) and high > low):
+        raise ValueError(f"init_range: expected finite (low, high) with high > low, "
+                         f"got {init_range}")
+    if not (sigma >= 0 and 0 <= mut_prob <= 1 and 0 <= cx_indpb <= 1 and int(monitor_every) >= 1):
+        raise ValueError("sigma >= 0, 0 <= mut_prob <= 1, 0 <= cx_indpb <= 1 and "
+                         "monitor_every >= 1 expected")
+    monitor_every = int(monitor_every)
+    rng = np.random.default_rng(rng)
+    t0 = time.perf_counter()
+    # population initialisation P(0), uniform in init_range
+    pop = init_uniform(np.full(genes, low), np.full(genes, high), population, rng)
+    fit = np.asarray(evaluate(pop), float)  # evaluation of P(0)
+    i = int(np.argmin(fit))
+    best, best_fit = pop[i].copy(), float(fit[i])
+    hist = {"best": [fit[i]], "mean": [fit.mean()], "seconds": [time.perf_counter() - t0]}
+    mon_gen, mon_val = [], []
+
+    def check(t, pop, fit):
+        """Monitor the generation's best; the stop reason it gives, or None."""
+        if monitor is None or t % monitor_every:
+            return None
+        mon_gen.append(t)
+        mon_val.append(float(monitor(pop[int(np.argmin(fit))])))
+        hit = monitor_target is not None and mon_val[-1] <= monitor_target
+        return "monitor_target" if hit else None
+
+    t, reason = 0, check(0, pop, fit)
+    if reason is None and target is not None and best_fit <= target:
+        reason = "target"
+    while reason is None and t < generations:  # while t < T
+        t += 1
+        parents = pop[sel_truncation(fit, population, n_best, rng)]  # P'(t): selection of P(t-1)
+        mutated = mut_gaussian(parents, sigma, mut_prob, rng)  # P''(t): mutation of P'(t)
+        c1, c2 = cx_uniform(mutated[0::2], mutated[1::2], cx_indpb, rng)  # recombination of P''(t)
+        pop = np.empty_like(mutated)  # P(t) = P'''(t): the whole population is replaced
+        pop[0::2], pop[1::2] = c1, c2
+        fit = np.asarray(evaluate(pop), float)  # evaluation of P'''(t)
+        i = int(np.argmin(fit))
+        if fit[i] < best_fit:
+            best, best_fit = pop[i].copy(), float(fit[i])
+        seconds = time.perf_counter() - t0
+        hist["best"].append(fit[i])
+        hist["mean"].append(fit.mean())
+        hist["seconds"].append(seconds)
+        reason = check(t, pop, fit)
+        if reason is None and target is not None and fit[i] <= target:
+            reason = "target"
+        if reason is None and max_seconds is not None and seconds >= max_seconds:
+            reason = "max_seconds"
+    history = {k: np.asarray(v, float) for k, v in hist.items()}
+    if monitor is not None:
+        history["monitor_generation"] = np.asarray(mon_gen, int)
+        history["monitor"] = np.asarray(mon_val, float)
+    return GAResult(best=best, fitness=best_fit, history=history, generations=t,
+                    evaluations=population * (t + 1), seconds=time.perf_counter() - t0,
+                    stop_reason=reason or "generations")

@@ -49,6 +49,27 @@ def sel_tournament(fitness, k, tournsize=3, rng=None):
     return entrants[np.arange(int(k)), np.argmin(fitness[entrants], axis=1)]
 
 
+def sel_truncation(fitness, k, n_best, rng=None):
+    """Indices of ``k`` individuals drawn uniformly (with replacement) from the ``n_best`` best.
+
+    Truncation selection: only the best-performing individuals become parents,
+    each equally likely (lowest fitness is best).
+
+    Examples
+    --------
+    >>> idx = sel_truncation(np.array([3.0, 1.0, 2.0, 0.5]), 6, 2, rng=0)
+    >>> sorted(set(idx.tolist())) <= [1, 3]
+    True
+    """
+    rng = np.random.default_rng(rng)
+    fitness = np.asarray(fitness, float)
+    n_best = int(n_best)
+    if not 1 <= n_best <= fitness.size:
+        raise ValueError(f"n_best: expected 1 <= n_best <= {fitness.size}, got {n_best}")
+    best = np.argsort(fitness, kind="stable")[:n_best]
+    return best[rng.integers(0, n_best, size=int(k))]
+
+
 def sel_best(fitness, k):
     """Indices of the ``k`` best (lowest) fitness values, best first.
 
@@ -116,6 +137,23 @@ def cx_sbx(a, b, eta=15.0, rng=None):
     a, b = np.asarray(a, float), np.asarray(b, float)
     mid, half = (a + b) / 2, (b - a) / 2
     return mid - beta * half, mid + beta * half
+
+
+def cx_uniform(a, b, indpb=0.5, rng=None):
+    """Uniform (scattered) crossover: each gene swapped between the parents with prob. ``indpb``.
+
+    Children keep the parents' gene values (no blending). Shapes as :func:`cx_blend`.
+
+    Examples
+    --------
+    >>> c1, c2 = cx_uniform(np.zeros((2, 3)), np.ones((2, 3)), rng=0)
+    >>> bool(np.all((c1 == 0) | (c1 == 1))), bool(np.all(c1 + c2 == 1))
+    (True, True)
+    """
+    rng = np.random.default_rng(rng)
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    swap = rng.random(a.shape) < indpb
+    return np.where(swap, b, a), np.where(swap, a, b)
 
 
 def mut_gaussian(x, sigma, indpb=1.0, rng=None):
@@ -192,7 +230,7 @@ def one_fifth_rule(step, success_rate, target=0.2, factor=0.85):
     return step
 
 
-CROSSOVERS = {"blend": cx_blend, "line": cx_line, "sbx": cx_sbx}
+CROSSOVERS = {"blend": cx_blend, "line": cx_line, "sbx": cx_sbx}  # robocal's GA (evolve)
 
 
 def mapped(fitness_one, map=map):

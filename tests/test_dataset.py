@@ -104,3 +104,54 @@ def test_make_train_test_independent(robot):
     a = robocal.make_train_test(robot, true, 10, 20, rng=1)
     b = robocal.make_train_test(robot, true, 10, 20, rng=1)
     np.testing.assert_array_equal(a[1].measured, b[1].measured)
+
+
+# --------------------------------------------------------------------------- matched before-calibration error
+def test_error_measure_readings():
+    d = np.array([[1.0, 2.0, 2.0], [0.0, 0.0, 3.0]])   # |d|^2 = 9, 9
+    assert robocal.error_measure(d, "per-axis mm^2") == pytest.approx(3.0)
+    assert robocal.error_measure(d, "per-pose mm^2") == pytest.approx(9.0)
+    assert robocal.error_measure(d, "RMS mm") == pytest.approx(3.0)
+    assert robocal.MSE_READINGS == robocal.paper.MSE_UNIT_READINGS
+    with pytest.raises(ValueError, match="reading"):
+        robocal.error_measure(d, "mm")
+    with pytest.raises(ValueError, match="diff"):
+        robocal.error_measure(np.ones((2, 2)))
+
+
+@pytest.mark.parametrize("reading", robocal.MSE_READINGS)
+@pytest.mark.parametrize("n, before", [(10, 14.26), (100, 8.96)])
+def test_scaled_dataset_hits_the_before_value(robot, reading, n, before):
+    errors = robocal.random_errors(robot, rng=3)
+    data, true, scale = robocal.make_scaled_dataset(robot, errors, n, before, reading, rng=4)
+    assert len(data) == n and scale > 0
+    assert robocal.error_measure(data.error, reading) == pytest.approx(before, rel=1e-9)
+    # the true robot is the nominal one with the scaled table, and it made the data (up to the noise)
+    np.testing.assert_allclose(true.mdh, robot.mdh + scale * errors, atol=1e-15)
+    noise = data.measured_position - true.fk(data.q)[:, :3, 3]
+    assert 0.005 < noise.std() < 0.04                      # the 0.018 mm tracker noise
+    np.testing.assert_allclose(data.ideal, robot.fk(data.q), atol=1e-12)
+
+
+def test_scaled_dataset_scale_one_is_make_dataset(robot):
+    errors = robocal.random_errors(robot, rng=5)
+    plain = robocal.make_dataset(robot, robot.with_errors(errors), 30, rng=6)
+    before = robocal.error_measure(plain.error)
+    data, _, scale = robocal.make_scaled_dataset(robot, errors, 30, before, rng=6)
+    assert scale == pytest.approx(1.0, rel=1e-9)
+    np.testing.assert_allclose(data.measured, plain.measured, atol=1e-9)
+    np.testing.assert_array_equal(data.q, plain.q)
+    # larger before -> larger scale, same seed -> same numbers
+    _, _, s2 = robocal.make_scaled_dataset(robot, errors, 30, 4 * before, rng=6)
+    _, _, s3 = robocal.make_scaled_dataset(robot, errors, 30, 4 * before, rng=6)
+    assert s2 > 1.5 and s2 == s3
+
+
+def test_scaled_dataset_rejects_unreachable(robot):
+    errors = robocal.random_errors(robot, rng=7)
+    with pytest.raises(ValueError, match="before"):   # below what 0.018 mm noise alone gives
+        robocal.make_scaled_dataset(robot, errors, 20, 1e-6, rng=0)
+    with pytest.raises(ValueError, match="errors"):
+        robocal.make_scaled_dataset(robot, np.zeros((6, 4)), 20, 1.0, rng=0)
+    data, _, _ = robocal.make_scaled_dataset(robot, errors, 20, 1e-6, rng=0, noise=0.0)
+    assert robocal.error_measure(data.error) == pytest.approx(1e-6, rel=1e-9)

@@ -221,3 +221,130 @@ def test_best_is_inside_bounds_and_matches_its_fitness(seed):
     res = ga.evolve(sphere, lower, upper, rng=seed, generations=20)
     assert np.all(res.best >= lower) and np.all(res.best <= upper)
     assert res.fitness == pytest.approx(float(sphere(res.best[None])[0]))
+
+
+# --------------------------------------------------------------------------- the paper's GA
+from robocal import paper  # noqa: E402
+
+
+def shifted_sphere(centre):
+    return lambda pop: np.sum((np.asarray(pop) - centre) ** 2, axis=1)
+
+
+def test_sel_truncation_only_picks_the_best():
+    fit = np.array([5.0, 0.1, 3.0, 4.0, 0.2, 9.0])
+    idx = ga.sel_truncation(fit, 1000, 2, rng=0)
+    assert set(idx.tolist()) == {1, 4}
+    assert 0.4 < np.mean(idx == 1) < 0.6
+    with pytest.raises(ValueError, match="n_best"):
+        ga.sel_truncation(fit, 3, 7, rng=0)
+
+
+@given(seeds)
+def test_cx_uniform_swaps_genes(seed):
+    rng = np.random.default_rng(seed)
+    a, b = rng.normal(size=(5, 4)), rng.normal(size=(5, 4))
+    c1, c2 = ga.cx_uniform(a, b, 0.5, rng=seed)
+    assert np.all((c1 == a) | (c1 == b)) and np.all((c2 == a) | (c2 == b))
+    np.testing.assert_allclose(c1 + c2, a + b, atol=1e-12)
+    same, _ = ga.cx_uniform(a, b, 0.0, rng=seed)
+    assert np.array_equal(same, a)
+
+
+def test_evolve_paper_initialises_in_the_paper_range_and_is_deterministic():
+    first = []
+
+    def evaluate(pop):
+        if not first:
+            first.append(pop.copy())
+        return shifted_sphere(0.004)(pop)
+
+    a = ga.evolve_paper(evaluate, 24, rng=3, generations=40)
+    low, high = paper.GA_INIT_RANGE
+    assert first[0].shape == (paper.GA_POPULATION, 24)
+    assert np.all(first[0] >= low) and np.all(first[0] <= high)
+    b = ga.evolve_paper(shifted_sphere(0.004), 24, rng=3, generations=40)
+    c = ga.evolve_paper(shifted_sphere(0.004), 24, rng=4, generations=40)
+    assert np.array_equal(a.best, b.best) and np.array_equal(a.history["best"], b.history["best"])
+    assert not np.array_equal(a.best, c.best)
+    assert a.generations == 40 and a.evaluations == 30 * 41 and len(a.history["best"]) == 41
+
+
+def test_evolve_paper_operator_order(monkeypatch):
+    calls = []
+    for name, label in [("sel_truncation", "selection"), ("mut_gaussian", "mutation"),
+                        ("cx_uniform", "recombination")]:
+        original = getattr(ga, name)
+
+        def wrapper(*args, _f=original, _label=label, **kwargs):
+            calls.append(_label)
+            return _f(*args, **kwargs)
+        monkeypatch.setattr(ga, name, wrapper)
+    ga.evolve_paper(shifted_sphere(0.003), 4, rng=0, generations=5)
+    assert len(calls) == 15
+    assert tuple(calls[:3]) == paper.GA_OPERATOR_ORDER == ("selection", "mutation", "recombination")
+    assert calls == list(paper.GA_OPERATOR_ORDER) * 5
+
+
+def test_evolve_paper_improves_and_travels_outside_the_init_range():
+    inside = ga.evolve_paper(shifted_sphere(0.005), 6, rng=1, generations=300)
+    assert inside.fitness < 1e-3 * inside.history["best"][0]
+    outside = ga.evolve_paper(shifted_sphere(-0.02), 6, rng=1, generations=600, sigma=1e-3)
+    assert outside.fitness < 1e-2 * outside.history["best"][0]
+    assert np.all(outside.best < 0)  # unbounded after the initialisation
+
+
+def test_evolve_paper_has_no_elitism_and_a_fixed_step():
+    # a fixed step and full replacement: the best of a generation rises again, which an elite forbids
+    res = ga.evolve_paper(shifted_sphere(0.005), 6, rng=2, generations=400, sigma=1e-3)
+    best = res.history["best"]
+    assert np.any(np.diff(best) > 0)
+    assert res.fitness == pytest.approx(best.min())   # the best ever seen is reported
+    elitist = ga.evolve(shifted_sphere(0.005), [1e-8] * 6, [1e-2] * 6, rng=2, generations=100)
+    assert np.all(np.diff(elitist.history["best"]) <= 0)
+
+
+def test_evolve_paper_needs_no_jacobian(monkeypatch):
+    import robocal
+    from robocal import calibration_methods, identify
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the paper's GA must not use the identification Jacobian")
+    monkeypatch.setattr(identify, "position_jacobian", forbidden)
+    monkeypatch.setattr(calibration_methods, "position_jacobian", forbidden)
+    monkeypatch.setattr(robocal, "position_jacobian", forbidden)
+    robot = robocal.kr6r900()
+    errors = np.random.default_rng(5).uniform(1e-8, 1e-2, (6, 4))
+    q = robocal.sample_joints(robot, 20, rng=1)
+    target = robot.with_errors(errors).fk(q)[:, :3, 3]
+    seen = []
+
+    def evaluate(genes):
+        seen.append(genes.shape)
+        pos = robocal.fk_tables_positions(robot, robot.mdh + genes.reshape(-1, 6, 4), q)
+        return np.mean((pos - target) ** 2, axis=(1, 2))
+    res = ga.evolve_paper(evaluate, 24, rng=0, generations=150, sigma=1e-4)
+    assert set(seen) == {(30, 24)}           # raw genes: the 24 table errors, whole populations
+    assert res.fitness < 0.1 * res.history["best"][0]
+
+
+def test_evolve_paper_stop_rules_and_monitor():
+    mon = ga.evolve_paper(shifted_sphere(0.005), 3, rng=0, generations=500,
+                          monitor=lambda b: float(np.sum((b - 0.005) ** 2)), monitor_every=7,
+                          monitor_target=1e-7)
+    assert mon.stop_reason == "monitor_target" and mon.history["monitor"][-1] <= 1e-7
+    assert np.all(mon.history["monitor_generation"] % 7 == 0)
+    assert mon.history["monitor_generation"][-1] == mon.generations
+    tgt = ga.evolve_paper(shifted_sphere(0.005), 3, rng=0, generations=500, target=1e-7)
+    assert tgt.stop_reason == "target" and tgt.fitness <= 1e-7
+    full = ga.evolve_paper(shifted_sphere(0.005), 3, rng=0, generations=20)
+    assert full.stop_reason == "generations" and "monitor" not in full.history
+
+
+@pytest.mark.parametrize("bad", [dict(population=31), dict(n_best=40), dict(sigma=-1.0),
+                                 dict(init_range=(1.0, 0.0)), dict(genes=0)])
+def test_evolve_paper_bad_options(bad):
+    kw = dict(genes=3, rng=0, generations=2)
+    kw.update(bad)
+    with pytest.raises(ValueError):
+        ga.evolve_paper(shifted_sphere(0.0), **kw)

@@ -29,5 +29,14 @@ def test_error_distribution(glued):
     # default errors (0.5 mm, 0.0015 rad) move the flange by about a millimetre or two
     assert 0.3 < glued["kr6_mean_error_norm"] < 5.0
     assert glued["kr6_max_error_norm"] > glued["kr6_mean_error_norm"]
-    # the paper's error range (up to 1e-2 rad) gives errors several times larger
+    # errors of the size of the paper's GA initialisation range (up to 1e-2 rad) are several times larger
     assert glued["kr6_mean_error_norm_paper_range"] > 2 * glued["kr6_mean_error_norm"]
+
+
+@pytest.mark.notebook
+def test_eq5_sign_typo(glued):
+    # the paper's Eq. 5 as printed is no rotation; with the signs corrected it is robocal.mdh_transform
+    assert glued["kr6_eq5_printed_orthogonality"] > 0.1
+    assert glued["kr6_eq5_printed_vs_mdh"] > 1.0
+    assert glued["kr6_eq5_corrected_vs_mdh"] < 1e-9
+    assert glued["kr6_eq5_printed_det_90"] == pytest.approx(-1.0, abs=1e-12)  # a reflection at 90 deg

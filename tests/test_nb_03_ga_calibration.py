@@ -2,8 +2,12 @@
 import pytest
 
 from nbtools import run_notebook
+from robocal import paper
 
-PAPER_MSE = {10: 5.06e-4, 100: 2.04e-4, 1000: 1.34e-4}  # Table 1, read as per-axis mm^2
+PAPER_MSE = dict(paper.TABLE1_AFTER)  # Table 1, read as per-axis mm^2
+SIZES = (10, 100, 1000)
+READINGS = ("axis", "pose", "rms")
+NOISE = ("train", "both", "none")
 
 
 @pytest.fixture(scope="module")
@@ -64,3 +68,91 @@ def test_plain_ga_stalls(glued):
     # the paper's genes with a fixed decaying step stop short of the optimum; adaptive does not
     assert glued["ga_plain_decay_rms"] > 1.2 * glued["ga_lm_train_rms_10"]
     assert glued["ga_plain_ident_rms"] == pytest.approx(glued["ga_lm_train_rms_10"], rel=1e-3)
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("n", SIZES)
+def test_scaled_before_equals_the_paper_under_each_reading(glued, n):
+    for r in READINGS:
+        assert glued[f"t1_before_{r}_{n}"] == pytest.approx(paper.TABLE1_BEFORE[n], rel=1e-6)
+        assert glued[f"t1_before_relerr_{r}_{n}"] < 1e-6
+    # the same number read as an RMS asks for the largest errors, read per pose for the smallest
+    assert glued[f"t1_scale_rms_{n}"] > glued[f"t1_scale_axis_{n}"] > glued[f"t1_scale_pose_{n}"] > 0
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("n", SIZES)
+def test_paper_ga_generation_counts(glued, n):
+    to_paper, reached = glued[f"pga_generations_to_paper_{n}"], glued[f"pga_reached_{n}"]
+    assert isinstance(to_paper, int) and isinstance(reached, bool)
+    if reached:
+        assert 1 <= to_paper <= glued[f"pga_cap_{n}"] and glued[f"pga_stop_{n}"] == "monitor_target"
+        assert glued[f"pga_generations_{n}"] == to_paper
+    else:
+        assert to_paper == -1 and glued[f"pga_stop_{n}"] == "generations"
+        assert glued[f"pga_generations_{n}"] == glued[f"pga_cap_{n}"]
+        assert "not reached within" in glued[f"pga_reached_text_{n}"]
+    # the literal GA cannot beat the least-squares optimum of its own data
+    assert glued[f"pga_ratio_to_lm_{n}"] > 1
+    assert glued[f"pga_mse_axis_{n}"] < paper.TABLE1_BEFORE[n]   # but it does improve
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("n", SIZES)
+def test_robocal_ga_on_the_scaled_robots(glued, n):
+    assert glued[f"t1_ga_mse_axis_{n}"] == pytest.approx(glued[f"t1_lm_mse_axis_{n}"], rel=0.05)
+    assert glued[f"t1_ga_stop_{n}"] in ("converged", "generations", "max_seconds", "target")
+    if n > 10:
+        assert 1 <= glued[f"t1_ga_generations_to_paper_{n}"] <= glued[f"t1_ga_generations_{n}"]
+
+
+@pytest.mark.notebook
+def test_unit_hypotheses_table(glued):
+    for r in READINGS:
+        for noise in NOISE:
+            assert glued[f"hyp_{r}_{noise}_verdict"] in ("consistent", "contradicted")
+    assert glued["hyp_noise_floor_axis"] == pytest.approx(0.018 ** 2)
+    # a noisy test set cannot score below the noise: the paper's 1000-pose value is below that floor
+    assert glued["hyp_axis_both_opt_1000"] > glued["hyp_noise_floor_axis"] > PAPER_MSE[1000]
+    for r in READINGS:
+        assert glued[f"hyp_{r}_both_verdict"] == "contradicted"
+        assert glued[f"hyp_{r}_none_verdict"] == "consistent"     # noise-free: any after value
+    assert glued["hyp_rms_train_verdict"] == "contradicted"
+    assert glued["hyp_rms_train_worst"] > 10
+    # per-axis with training noise: near the paper at 10 poses, far below it at 100 and 1000 (1/N)
+    assert glued["hyp_axis_train_ratio_10"] < 3
+    assert glued["hyp_axis_train_ratio_1000"] < 0.1 < glued["hyp_axis_train_ratio_10"]
+    assert "per-axis" in glued["hyp_consistent"]
+    # errors from the GA initialisation range: a per-axis before above all of the paper's values
+    assert glued["hyp_init_before_inside_axis"] is False
+    assert glued["hyp_init_before_axis"] > max(paper.TABLE1_BEFORE.values())
+
+
+@pytest.mark.notebook
+def test_table1_verdicts_and_reading(glued):
+    assert "per-axis" in glued["table1_reading"]
+    for n in SIZES:
+        assert glued[f"verdict_table1_{n}"] == paper.verdict_value(glued[f"ga_mse_axis_{n}"], PAPER_MSE[n])
+        assert glued[f"verdict_table1_paper_ga_{n}"] == paper.verdict_value(glued[f"pga_mse_axis_{n}"],
+                                                                            PAPER_MSE[n])
+
+
+@pytest.mark.notebook
+def test_stop_reasons_are_published(glued):
+    stops = {glued[f"ga_stop_{n}"] for n in SIZES}
+    assert glued["ga_stops"] == ", ".join(sorted(stops))
+    for k in ("decay", "raw", "ident"):
+        assert glued[f"ga_plain_{k}_stop"] in ("converged", "max_seconds", "generations")
+        assert glued[f"ga_plain_{k}_seconds"] > 0
+
+
+@pytest.mark.notebook
+def test_summary_keys_present(glued):
+    # keys that book/09_summary.md reads
+    for key in ["ga_before_mse_axis", "ga_before_rms", "ga_below_paper_100", "ga_below_paper_1000",
+                "ga_draw_p10_mse_axis_10", "ga_draw_p90_mse_axis_10", "ga_generations_10",
+                "ga_lm_train_rms_10", "ga_mse_axis_10", "ga_mse_axis_100", "ga_mse_axis_1000",
+                "ga_plain_decay_rms", "ga_ratio_rms_10", "ga_seconds_10", "ga_seconds_100",
+                "ga_seconds_1000", "ga_time_to_paper_100", "ga_time_to_paper_1000",
+                "ga_unit_reading", "lm_mse_axis_100", "lm_mse_axis_1000"]:
+        assert key in glued

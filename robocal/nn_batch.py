@@ -1,28 +1,38 @@
-"""Many networks of one depth trained at once, as one batched model.
+"""Many networks trained at once, as one batched model.
 
 Small networks spend their training time in per-step overhead (Python, autograd,
-optimizer bookkeeping), not in arithmetic. Stacking ``B`` networks of the same
-depth and activations into one model -- layer weights ``(B, n_in, n_out)``,
-forward pass with :func:`torch.baddbmm` -- pays that overhead once per step for
-all of them.
+optimizer bookkeeping), not in arithmetic. Stacking ``B`` networks into one
+model -- layer weights ``(B, n_in, n_out)``, forward pass with
+:func:`torch.baddbmm` -- pays that overhead once per step for all of them.
 
 The members stay independent: the loss is the sum of the members' own losses,
 so each member's gradient is exactly its own. Besides its weights, each member
 may have its own
 
 * training data (also a different number of samples) and validation data,
-* seed (weight initialisation and batch order, drawn exactly as
+* seed (holdout rows, weight initialisation and batch order, drawn exactly as
   :func:`robocal.nn.train_network` draws them, so member ``b`` trained here
   equals ``train_network(x[b], y[b], configs[b], rng=seeds[b])``),
-* layer widths (narrower members are zero-padded and masked, which is exact),
-* learning rate and decay, batch size, epochs, loss, optimizer and
-  normalisation range.
+* depth and layer widths (narrower members are zero-padded and masked, a
+  shallower one continues through fixed identity layers; both exact),
+* hidden activation, learning rate, decay and its floor, batch size, loss,
+  optimizer, normalisation range, and stopping rule (``epochs`` cap,
+  ``holdout``, ``patience``, ``min_delta``).
 
-Only the number of hidden layers, the two activations and the dtype must be
-shared (:func:`batch_key`). Members with a larger batch size or fewer epochs
-finish earlier; from then on their learning rate is zero and their weights stay.
-Units are those of the data (mm); losses are in normalised units, validation
-MSE in data units squared (mm^2, per coordinate as :func:`robocal.nn.mse`).
+Only the output activation and the dtype must be shared (:func:`batch_key`); the full-batch ``"lbfgs"`` optimizer is not batched.
+
+The stopping rule is :func:`robocal.nn.train_network`'s, per member: the
+``holdout`` fraction of the member's training rows (drawn from its seed) is
+held out; after each of its epochs the member's MSE on the fitted, held-out
+and validation rows is recorded; the member stops when the holdout MSE has
+not improved by a relative ``min_delta`` for ``patience`` epochs (or at its
+``epochs`` cap, or on a non-finite loss) and keeps the weights of its best
+holdout epoch. A member that has stopped is frozen (learning rate zero) and,
+once a quarter of the stacked members have stopped, the stack is compacted to
+those still training. Training ends when every member has stopped.
+
+Units are those of the data (mm); losses are in normalised units, the MSEs
+in data units squared (mm^2, per coordinate as :func:`robocal.nn.mse`).
 
 The model itself (parameter layout, forward pass, :class:`BatchedNetworks`)
 is in :mod:`robocal.nn_batch_model`; this module trains it.
@@ -36,11 +46,13 @@ import numpy as np
 import torch
 
 from . import nn as N
-from .nn_batch_model import (BatchedNetworks, _affine_inverse, _masks, _members, _owner,
-                             _padded, _stack_params, _views, batch_key, forward)
+from .nn_batch_model import (BatchedNetworks, _masks, _members, _owner, _padded, _pads,
+                             _stack_params, _take_pads, _views, batch_key, forward,
+                             layer_activations, stack_widths)
 
 _LOSS_NAMES = tuple(sorted(N.LOSSES))
 CHUNK = 256  # steps of batch indices generated at a time
+COMPACT = 0.75  # compact the stacked model when at most this fraction of its slots still train
 
 
 def member_seeds(rng, n_members: int) -> list:
@@ -70,9 +82,14 @@ def _configs(configs, n_members: int) -> tuple[N.NetworkConfig, ...]:
     configs = tuple(configs)
     if len(configs) != n_members or not all(isinstance(c, N.NetworkConfig) for c in configs):
         raise ValueError(f"configs: expected a NetworkConfig or {n_members} of them")
+    second = sorted({c.optimizer for c in configs} - set(_UPDATES))
+    if second:
+        raise ValueError(f"configs: optimizer {second[0]!r} is not batched (full-batch "
+                         "second-order steps with a line search per member); train these "
+                         "members with robocal.train_network or train_sequential")
     keys = {batch_key(c) for c in configs}
     if len(keys) > 1:
-        raise ValueError(f"configs: members must share depth, activations and dtype "
+        raise ValueError(f"configs: members must share the output activation and dtype "
                          f"(batch_key); got {sorted(keys)}")
     return configs
 
@@ -182,111 +199,276 @@ class _Optimizer:
 
 
 # --------------------------------------------------------------------------- training
+def _blocks(flat, layout):
+    """Views (B, ...) of the blocks of a flat parameter-shaped tensor."""
+    return [flat[a:b].view(shape) for a, b, shape in layout]
+
+
+def _take(flat, layout, keep: torch.Tensor):
+    """The members ``keep`` of a flat parameter-shaped tensor, and their layout."""
+    parts, new, start = [], [], 0
+    for a, b, shape in layout:
+        block = flat[a:b].view(shape)[keep]
+        parts.append(block.reshape(-1))
+        new.append((start, start + block.numel(), tuple(block.shape)))
+        start += block.numel()
+    return torch.cat(parts), new
+
+
 class _Trainer:
-    """State of one batched training run (see :func:`train_batched`)."""
+    """State of one batched training run (see :func:`train_batched`).
+
+    Members live in "slots" of the stacked model; a member that has stopped is
+    frozen (learning rate zero), its best weights are stored, and once enough
+    members have stopped the model is compacted to the members still training.
+    ``self.ids[slot]`` is the member in that slot.
+    """
 
     def __init__(self, xs, ys, configs, seeds, xv, yv):
         self.configs, cfg = configs, configs[0]
         self.dtype = N.DTYPES[cfg.dtype]
         self.B, n_in, n_out = len(configs), xs[0].shape[1], ys[0].shape[1]
+        # the member's draws, in train_network's order: torch seed, holdout rows, weights, batches
+        gens, splits = [], []
+        for x, c, s in zip(xs, configs, seeds):
+            draws = np.random.default_rng(s)
+            gens.append(torch.Generator().manual_seed(int(draws.integers(2**63))))
+            splits.append(N.holdout_split(len(x), c.holdout, draws))
+        self.n_holdout = np.array([len(h) for _, h in splits])
         self.xn = tuple(N.Normalizer.fit(x, c.norm_range) for x, c in zip(xs, configs))
         self.yn = tuple(N.Normalizer.fit(y, c.norm_range) for y, c in zip(ys, configs))
-        gens = [N.torch_generator(s) for s in seeds]
         models = [N.build_mlp(n_in, n_out, c, g) for c, g in zip(configs, gens)]
-        depth = len(cfg.hidden)
-        self.widths = (n_in,) + tuple(max(c.hidden[k] for c in configs) for k in range(depth)) + (n_out,)
-        self.flat, self.layout = _stack_params(models, self.widths, self.dtype)
+        self.widths = stack_widths(configs, n_in, n_out)
+        self.depth = len(self.widths) - 2
+        self.flat, self.layout = _stack_params(models, self.widths, self.dtype, configs)
         self.masks = _masks(configs, self.widths, self.dtype)
-        self.X = _padded([n.transform(x) for n, x in zip(self.xn, xs)], self.dtype)
-        self.Y = _padded([n.transform(y) for n, y in zip(self.yn, ys)], self.dtype)
-        self.offsets = (torch.arange(self.B) * self.X.shape[1]).view(-1, 1)
+        self.pads = _pads(configs, self.widths, self.dtype)
+        xz = [n.transform(x) for n, x in zip(self.xn, xs)]
+        yz = [n.transform(y) for n, y in zip(self.yn, ys)]
+        self.X = _padded([x[f] for x, (f, _) in zip(xz, splits)], self.dtype)
+        self.Y = _padded([y[f] for y, (f, _) in zip(yz, splits)], self.dtype)
+        self._evaluation_rows(xz, yz, splits, xv, yv, n_out)
         width = max(c.batch_size for c in configs)
-        self.streams = [_Stream(len(x), c, g, width) for x, c, g in zip(xs, configs, gens)]
-        self.steps = np.array([s.steps for s in self.streams])
-        self.spe = np.array([s.spe for s in self.streams])
+        n_fit = [len(f) for f, _ in splits]
+        self.streams = [_Stream(n, c, g, width) for n, c, g in zip(n_fit, configs, gens)]
         self.kinds = torch.as_tensor([_LOSS_NAMES.index(c.loss) for c in configs])
-        self.present = sorted(set(self.kinds.tolist()))
         self.opt = _Optimizer([self.flat], configs, _owner(self.layout))
-        self.E = max(c.epochs for c in configs)
-        self.loss_sum = torch.zeros((self.B, self.E + 1), dtype=self.dtype)
-        self.n_batches = torch.zeros((self.B, self.E + 1), dtype=self.dtype)
-        self.val = np.full((self.B, self.E), np.nan)
-        self.has_val = xv is not None
-        if self.has_val:
-            self.Xv = _padded([n.transform(x) for n, x in zip(self.xn, xv)], self.dtype)
-            self.Yv = _padded(yv, self.dtype)
-            nv = torch.as_tensor([len(a) for a in xv], dtype=self.dtype)
-            rows = torch.arange(self.Xv.shape[1]).view(1, -1) < nv.view(-1, 1)
-            self.v_weight = (rows.to(self.dtype) / (nv * n_out).view(-1, 1)).unsqueeze(-1)
-            self.c0, self.c1 = _affine_inverse(self.yn, self.dtype)
+        # per-member constants and state, indexed by member (not slot)
+        self.spe = np.array([s.spe for s in self.streams])
+        self.epochs = np.array([c.epochs for c in configs])
+        self.patience = np.array([c.patience for c in configs])
+        self.min_delta = np.array([c.min_delta for c in configs])
+        self.lr0 = np.array([c.learning_rate for c in configs])
+        self.rate = np.array([c.decay_rate for c in configs])
+        self.every = np.array([c.decay_steps for c in configs])
+        self.floor = np.minimum([c.min_learning_rate for c in configs], self.lr0)
+        self.done = np.zeros(self.B, bool)
+        self.best = np.full(self.B, np.inf)
+        self.best_epoch = np.full(self.B, -1)
+        self.wait = np.zeros(self.B, int)
+        self.saved = np.zeros(self.B, bool)
+        self.reason = [""] * self.B
+        self.rec = {k: [[] for _ in range(self.B)] for k in ("train_loss", "train_mse",
+                                                             "holdout_mse", "val_mse")}
+        self.loss_acc = torch.zeros(self.B, dtype=self.dtype)
+        self.batches = np.zeros(self.B, int)
+        self.best_flat = self.flat.detach().clone()
+        self.out_w = [torch.zeros(shape, dtype=self.dtype) for _, _, shape in self.layout]
+        self.ids = np.arange(self.B)
+        self._slot_constants()
+
+    def _evaluation_rows(self, xz, yz, splits, xv, yv, n_out):
+        """Per member, the rows scored after each epoch: fitted, held out, validation
+        (normalised), with weights that average each part over rows and columns."""
+        parts = [(x[f], x[h], self.xn[b].transform(xv[b]) if xv is not None else x[:0],
+                  y[f], y[h], self.yn[b].transform(yv[b]) if yv is not None else y[:0])
+                 for b, (x, y, (f, h)) in enumerate(zip(xz, yz, splits))]
+        self.Xe = _padded([np.concatenate(p[:3]) for p in parts], self.dtype)
+        self.Ye = _padded([np.concatenate(p[3:]) for p in parts], self.dtype)
+        R = self.Xe.shape[1]
+        weights = np.zeros((3, self.B, R, 1))
+        for b, p in enumerate(parts):
+            start = 0
+            for k in range(3):
+                n = len(p[k])
+                if n:
+                    weights[k, b, start:start + n] = 1.0 / (n * n_out)
+                start += n
+        self.We = torch.as_tensor(weights, dtype=self.dtype)
+        self.has_part = weights.reshape(3, self.B, -1).sum(-1) > 0     # (3, B)
+        scale = np.stack([yn._scale for yn in self.yn])[:, None, :]
+        self.inv_scale = torch.as_tensor(1.0 / scale, dtype=self.dtype)
+
+    def _slot_constants(self):
+        self.offsets = (torch.arange(len(self.ids)) * self.X.shape[1]).view(-1, 1)
+        self.present = sorted(set(self.kinds.tolist()))
+        self.acts = layer_activations([self.configs[m] for m in self.ids], self.depth)
+        self.active = torch.ones(len(self.ids), dtype=self.dtype)
 
     def _learning_rates(self, t0: int, k: int) -> torch.Tensor:
-        """(k, B) staircase-decayed rates for steps t0..t0+k-1, zero after a member's last step."""
+        """(k, slots) staircase-decayed rates, floored, for steps t0..t0+k-1."""
+        i = self.ids
         t = np.arange(t0, t0 + k)[:, None]
-        lr0 = np.array([c.learning_rate for c in self.configs])
-        rate = np.array([c.decay_rate for c in self.configs])
-        every = np.array([c.decay_steps for c in self.configs])
-        return torch.as_tensor(lr0 * rate ** (t // every) * (t < self.steps), dtype=self.dtype)
+        lr = np.maximum(self.lr0[i] * self.rate[i] ** (t // self.every[i]), self.floor[i])
+        return torch.as_tensor(lr, dtype=self.dtype)
 
     def _step(self, rows: torch.Tensor, lr: torch.Tensor, t: int) -> torch.Tensor:
-        """One mini-batch step for every member; returns the members' losses (B,)."""
+        """One mini-batch step for every slot; returns the members' losses."""
         valid = rows >= 0
         index = rows.clamp(min=0)
         flat = (index + self.offsets).view(-1)
-        xb = self.X.view(-1, self.X.shape[-1]).index_select(0, flat).view(self.B, -1, self.X.shape[-1])
-        yb = self.Y.view(-1, self.Y.shape[-1]).index_select(0, flat).view(self.B, -1, self.Y.shape[-1])
-        cfg = self.configs[0]
-        out = forward(*_views(self.flat, self.layout), self.masks, xb, cfg.activation,
-                      cfg.output_activation)
+        S = len(self.ids)
+        xb = self.X.view(-1, self.X.shape[-1]).index_select(0, flat).view(S, -1, self.X.shape[-1])
+        yb = self.Y.view(-1, self.Y.shape[-1]).index_select(0, flat).view(S, -1, self.Y.shape[-1])
+        out = forward(*_views(self.flat, self.layout), self.masks, xb, pads=self.pads,
+                      acts=self.acts)
         elem = _elementwise_loss(out - yb, self.kinds, self.present)
         count = valid.sum(1).clamp(min=1) * elem.shape[-1]
         losses = (elem.sum(-1) * valid.to(self.dtype)).sum(1) / count
         self.flat.grad = None
         losses.sum().backward()
-        self.opt.step(lr, t + 1)
+        self.opt.step(lr * self.active, t + 1)
         return losses.detach()
 
     @torch.no_grad()
-    def _validate(self, t: int):
-        """Record the validation MSE of the members whose epoch ends at step ``t``."""
-        if not self.has_val:
-            return
-        ends = np.flatnonzero(((t + 1) % self.spe == 0) & (t < self.steps))
-        if ends.size == 0:
-            return
-        cfg = self.configs[0]
-        z = forward(*_views(self.flat, self.layout), self.masks, self.Xv, cfg.activation,
-                    cfg.output_activation)
-        mse = (((self.c0 + z * self.c1 - self.Yv) ** 2) * self.v_weight).sum((1, 2)).numpy()
-        self.val[ends, (t + 1) // self.spe[ends] - 1] = mse[ends]
+    def _evaluate(self, slots: np.ndarray) -> np.ndarray:
+        """(3, len(slots)) MSE per coordinate (mm^2): fitted, held-out, validation rows."""
+        sel = torch.as_tensor(slots)
+        ws, bs = _views(self.flat, self.layout)
+        masks = None if self.masks is None else [m[sel] for m in self.masks]
+        acts = layer_activations([self.configs[m] for m in self.ids[slots]], self.depth)
+        z = forward([w[sel] for w in ws], [b[sel] for b in bs], masks, self.Xe[sel],
+                    pads=_take_pads(self.pads, sel), acts=acts)
+        err = ((z - self.Ye[sel]) * self.inv_scale[sel]) ** 2                   # (s, R, d)
+        out = (err.unsqueeze(0) * self.We[:, sel]).sum((2, 3)).numpy()
+        members = self.ids[slots]
+        return np.where(self.has_part[:, members], out, np.nan)
+
+    def _end_epochs(self, t: int) -> bool:
+        """The stopping rule for the members whose epoch ends at step ``t``; True if any stopped."""
+        i = self.ids
+        slots = np.flatnonzero(((t + 1) % self.spe[i] == 0) & ~self.done[i])
+        if slots.size == 0:
+            return False
+        scores = self._evaluate(slots)
+        losses = (self.loss_acc[slots] / torch.as_tensor(self.batches[slots])).numpy()
+        self.loss_acc[slots] = 0.0
+        self.batches[slots] = 0
+        stopped, improved = [], []
+        for s, m, loss, (tr, ho, va) in zip(slots, i[slots], losses, scores.T):
+            epoch = len(self.rec["train_loss"][m])
+            for key, v in zip(self.rec, (loss, tr, ho, va)):
+                self.rec[key][m].append(float(v))
+            held = self.n_holdout[m] > 0
+            score = ho if held else tr
+            reason = None
+            if not (np.isfinite(loss) and np.isfinite(score)):
+                reason = "diverged"
+            elif score < self.best[m] * (1.0 - self.min_delta[m]) or not self.saved[m]:
+                self.best[m], self.best_epoch[m], self.wait[m] = score, epoch, 0
+                self.saved[m] = True
+                improved.append(s)
+            elif held:
+                self.wait[m] += 1
+                if self.wait[m] >= self.patience[m]:
+                    reason = "plateau"
+            if reason is None and epoch + 1 >= self.epochs[m]:
+                reason = "max_epochs" if held else "no_holdout"
+            if reason is not None:
+                self.reason[m] = reason
+                stopped.append(s)
+        if improved:
+            self._save(np.array(improved), self.best_flat)
+        for s in stopped:
+            m = self.ids[s]
+            if self.reason[m] == "no_holdout":
+                self.best_epoch[m] = len(self.rec["train_loss"][m]) - 1
+                self._store(s, self.flat)
+            else:
+                self._store(s, self.best_flat if self.saved[m] else self.flat)
+            self.done[m] = True
+            self.active[s] = 0.0
+        return bool(stopped)
+
+    @torch.no_grad()
+    def _save(self, slots: np.ndarray, target):
+        sel = torch.as_tensor(slots)
+        for dst, src in zip(_blocks(target, self.layout), _blocks(self.flat.detach(), self.layout)):
+            dst[sel] = src[sel]
+
+    @torch.no_grad()
+    def _store(self, slot: int, source):
+        """Keep member ``ids[slot]``'s final weights (masked) in the result."""
+        m = self.ids[slot]
+        blocks = _blocks(source.detach(), self.layout)
+        half = len(blocks) // 2
+        for k, (dst, src) in enumerate(zip(self.out_w, blocks)):
+            value = src[slot]
+            layer = k if k < half else k - half
+            if k < half and self.masks is not None:
+                value = value * self.masks[k][slot]
+            pad = None if self.pads is None else self.pads[layer]
+            if pad is not None:
+                value = value + pad[0][slot] if k < half else value * pad[1][slot]
+            dst[m] = value
+
+    @torch.no_grad()
+    def _compact(self):
+        """Drop the stopped members from the stacked model."""
+        keep_np = np.flatnonzero(~self.done[self.ids])
+        keep = torch.as_tensor(keep_np)
+        flat, layout = _take(self.flat.detach(), self.layout, keep)
+        self.best_flat, _ = _take(self.best_flat, self.layout, keep)
+        for kind in self.opt.state:
+            self.opt.state[kind] = [[_take(s, self.layout, keep)[0] for s in st]
+                                    for st in self.opt.state[kind]]
+        self.opt.masks = {k: m[keep] for k, m in self.opt.masks.items()}
+        self.opt.owner, self.opt._lr = _owner(layout), {}
+        self.flat, self.layout = flat.requires_grad_(), layout
+        self.opt.params = [self.flat]
+        if self.masks is not None:
+            self.masks = [m[keep] for m in self.masks]
+        self.pads = _take_pads(self.pads, keep)
+        self.X, self.Y = self.X[keep], self.Y[keep]
+        self.Xe, self.Ye, self.We = self.Xe[keep], self.Ye[keep], self.We[:, keep]
+        self.inv_scale, self.kinds = self.inv_scale[keep], self.kinds[keep]
+        self.loss_acc = self.loss_acc[keep]
+        self.batches = self.batches[keep_np]
+        self.streams = [self.streams[s] for s in keep_np]
+        self.ids = self.ids[keep_np]
+        active = self.active[keep]
+        self._slot_constants()
+        self.active = active
 
     def run(self):
-        T = int(self.steps.max())
-        for t0 in range(0, T, CHUNK):
-            k = min(CHUNK, T - t0)
+        t = 0
+        while not self.done.all():
+            k = CHUNK
             taken = [s.take(k) for s in self.streams]
             rows = torch.stack([r for r, _ in taken])
-            ids = torch.stack([i for _, i in taken])
-            lrs = self._learning_rates(t0, k)
-            step_loss = torch.zeros((self.B, k), dtype=self.dtype)
+            lrs = self._learning_rates(t, k)
             for s in range(k):
-                step_loss[:, s] = self._step(rows[:, s], lrs[s], t0 + s)
-                self._validate(t0 + s)
-            col = torch.where(ids < 0, self.E, ids)
-            self.loss_sum.scatter_add_(1, col, step_loss)
-            self.n_batches.scatter_add_(1, col, torch.ones_like(step_loss))
+                self.loss_acc += self._step(rows[:, s], lrs[s], t)
+                self.batches += 1
+                t += 1
+                if self._end_epochs(t - 1) and self.done.all():
+                    break
+            alive = int((~self.done[self.ids]).sum())
+            if alive and alive <= COMPACT * len(self.ids):
+                self._compact()
+        self.steps = t
         return self
 
     def result(self, seconds: float) -> BatchedNetworks:
-        with torch.no_grad():
-            ws, bs = _views(self.flat.detach(), self.layout)
-            weights = tuple((W * m if self.masks is not None else W).clone()
-                            for W, m in zip(ws, self.masks or ws))
-        losses = (self.loss_sum / self.n_batches.clamp(min=1)).numpy()
-        hist = tuple(N.TrainingHistory(losses[b, : c.epochs].copy(), self.val[b, : c.epochs].copy())
-                     for b, c in enumerate(self.configs))
-        return BatchedNetworks(weights, tuple(b.clone() for b in bs),
-                               self.configs, self.xn, self.yn, hist, seconds)
+        half = len(self.out_w) // 2
+        hist = []
+        for m in range(self.B):
+            r = {k: np.asarray(v[m], float) for k, v in self.rec.items()}
+            hist.append(N.TrainingHistory(r["train_loss"], r["val_mse"], r["train_mse"],
+                                          r["holdout_mse"], int(self.best_epoch[m]),
+                                          self.reason[m], int(self.n_holdout[m])))
+        return BatchedNetworks(tuple(self.out_w[:half]), tuple(self.out_w[half:]),
+                               self.configs, self.xn, self.yn, tuple(hist), seconds)
 
 
 def _inputs(x, y, configs, rng, x_val, y_val, n_members):
@@ -319,7 +501,11 @@ def _inputs(x, y, configs, rng, x_val, y_val, n_members):
 
 def train_batched(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=None, *,
                   n_members: int | None = None, num_threads: int | None = 1) -> BatchedNetworks:
-    """Train ``B`` networks at once, as one batched model.
+    """Train ``B`` networks at once, as one batched model, each to its own stop.
+
+    Every member follows :func:`robocal.nn.train_network`'s stopping rule (see
+    the module docstring): holdout rows carved from its own training rows,
+    patience on their MSE, best weights restored, the learning-rate floor.
 
     Parameters
     ----------
@@ -328,7 +514,7 @@ def train_batched(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=N
         by all members, a stacked (B, n, d) array, or a list of B arrays
         (n_b, d) (members may have different numbers of samples).
     configs : NetworkConfig or sequence of B NetworkConfig
-        Members must share :func:`batch_key` (depth, activations, dtype); all
+        Members must share :func:`batch_key` (output activation, dtype); all
         other fields may differ.
     rng : seed, numpy Generator, or sequence of B seeds
         A sequence gives each member its own seed, and member ``b`` then ends
@@ -336,7 +522,7 @@ def train_batched(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=N
         otherwise the member seeds are drawn from ``np.random.default_rng(rng)``.
     x_val, y_val : array_like, optional
         Validation data (same forms); each member's MSE (mm^2) is recorded
-        after each of its epochs.
+        after each of its epochs, never used to stop or choose.
     n_members : int, optional
         Number of members when nothing else is a list (shared data, one config).
     num_threads : int or None
@@ -345,6 +531,15 @@ def train_batched(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=N
     Returns
     -------
     BatchedNetworks
+        ``histories[b]`` is member ``b``'s :class:`robocal.nn.TrainingHistory`
+        (train_loss, train_mse, holdout_mse, val_mse per epoch run, best_epoch,
+        stop_reason); the weights are those of its best epoch.
+
+    Raises
+    ------
+    ValueError
+        Bad data or configurations, members of different :func:`batch_key`,
+        or an ``"lbfgs"`` member (train those with :func:`train_sequential`).
 
     Examples
     --------
@@ -353,11 +548,25 @@ def train_batched(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=N
     >>> nets.predict(x).shape, len(nets.histories[1].train_loss)
     ((2, 64, 1), 3)
     """
-    args = _inputs(x, y, configs, rng, x_val, y_val, n_members)
+    xs, ys, configs, seeds, xv, yv = _inputs(x, y, configs, rng, x_val, y_val, n_members)
     start = time.perf_counter()
+    # members with the same hidden activation next to each other (one slice each)
+    order = sorted(range(len(configs)), key=lambda b: configs[b].activation)
+    pick = lambda a: None if a is None else [a[b] for b in order]
     with N.torch_threads(num_threads):
-        trainer = _Trainer(*args).run()
-    return trainer.result(time.perf_counter() - start)
+        trainer = _Trainer(pick(xs), pick(ys), tuple(pick(configs)), pick(seeds), pick(xv),
+                           pick(yv)).run()
+    return _unpermuted(trainer.result(time.perf_counter() - start), order)
+
+
+def _unpermuted(nets: BatchedNetworks, order) -> BatchedNetworks:
+    """The trained members back in the caller's order."""
+    back = np.argsort(order)
+    idx = torch.as_tensor(back)
+    return BatchedNetworks(tuple(w[idx] for w in nets.weights), tuple(b[idx] for b in nets.biases),
+                           *(tuple(seq[i] for i in back) for seq in
+                             (nets.configs, nets.x_normalizers, nets.y_normalizers, nets.histories)),
+                           nets.seconds)
 
 
 def train_sequential(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=None, *,

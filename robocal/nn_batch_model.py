@@ -1,12 +1,14 @@
-"""The batched network model: ``B`` MLPs of one depth stored and run as one.
+"""The batched network model: ``B`` MLPs stored and run as one.
 
 What :mod:`robocal.nn_batch` trains and returns. Layer weights of all members
 are stacked, ``(B, n_in, n_out)``, zero-padded to the widest member (masked
-while training, which is exact), and kept in one flat parameter tensor; the
+while training, which is exact; a shallower member passes through fixed
+identity layers up to the deepest member's depth), and kept in one flat parameter tensor; the
 forward pass is one :func:`torch.baddbmm` per layer. This module holds
 
-* :func:`batch_key` -- what members of one model must share (depth, the two
-  activations, dtype),
+* :func:`batch_key` -- what members of one model must share (the output
+  activation and dtype; each member has its own depth, widths and hidden
+  activation),
 * the parameter layout (stacking members' ``torch.nn`` layers, views, masks),
 * :func:`forward`, the batched forward pass in normalised units,
 * :class:`BatchedNetworks`, the trained result, whose ``predict`` works in
@@ -29,14 +31,19 @@ from .kinematics import as_real_array
 
 
 def batch_key(config: N.NetworkConfig) -> tuple:
-    """What members of one batched model must share: depth, activations, dtype.
+    """What members of one batched model must share: output activation and dtype.
+
+    Depth, widths and hidden activation may differ between members: a shallower
+    member continues through fixed identity layers (linear, untrained) to the
+    stack's depth, which is exact; each member's own activation applies to its
+    own rows of the stacked layer outputs.
 
     Examples
     --------
     >>> batch_key(N.NetworkConfig(hidden=(8, 4)))
-    (2, 'tanh', 'linear', 'float64')
+    ('linear', 'float64')
     """
-    return (len(config.hidden), config.activation, config.output_activation, config.dtype)
+    return (config.output_activation, config.dtype)
 
 
 def _members(name: str, a, n_members: int, width: int | None = None) -> list[np.ndarray]:
@@ -55,10 +62,31 @@ def _members(name: str, a, n_members: int, width: int | None = None) -> list[np.
 
 
 # --------------------------------------------------------------------------- model
-def _stack_params(models, widths, dtype):
+def member_sizes(config: N.NetworkConfig, n_in: int, n_out: int, depth: int) -> tuple:
+    """Layer widths of a member inside a stack ``depth`` hidden layers deep: its own
+    hidden layers, then identity layers of its last width, then the output."""
+    h = config.hidden
+    return (int(n_in),) + h + (h[-1],) * (depth - len(h)) + (int(n_out),)
+
+
+def stack_widths(configs, n_in: int, n_out: int) -> tuple:
+    """Widths of the stacked model: per position, the widest member."""
+    depth = max(len(c.hidden) for c in configs)
+    sizes = [member_sizes(c, n_in, n_out, depth) for c in configs]
+    return tuple(max(s[k] for s in sizes) for k in range(depth + 2))
+
+
+def _positions(config: N.NetworkConfig, depth: int) -> list:
+    """Stack position of each of a member's own linear layers (the output layer last)."""
+    return list(range(len(config.hidden))) + [depth]
+
+
+def _stack_params(models, widths, dtype, configs):
     """All members' parameters in one flat leaf tensor, layer after layer, and
     the layout of its zero-padded blocks: weights then biases, ``(start, stop, shape)``
-    with shapes (B, in, out) and (B, 1, out) (contiguous views)."""
+    with shapes (B, in, out) and (B, 1, out) (contiguous views). A shallower
+    member's output layer sits at the last position; its identity layers hold zeros
+    (the identity itself is added by :func:`_pads`)."""
     B, layout, start = len(models), [], 0
     shapes = [(B, widths[k], widths[k + 1]) for k in range(len(widths) - 1)]
     shapes += [(B, 1, widths[k + 1]) for k in range(len(widths) - 1)]
@@ -67,11 +95,12 @@ def _stack_params(models, widths, dtype):
         start = layout[-1][1]
     flat = torch.zeros(start, dtype=dtype)
     weights, biases = _views(flat, layout)
-    for i, model in enumerate(models):
-        for k, (W, b) in enumerate(zip(weights, biases)):
-            lin = model[2 * k]
-            W[i, : lin.in_features, : lin.out_features] = lin.weight.detach().T
-            b[i, 0, : lin.out_features] = lin.bias.detach()
+    depth = len(widths) - 2
+    for i, (model, config) in enumerate(zip(models, configs)):
+        for j, k in enumerate(_positions(config, depth)):
+            lin = model[2 * j]
+            weights[k][i, : lin.in_features, : lin.out_features] = lin.weight.detach().T
+            biases[k][i, 0, : lin.out_features] = lin.bias.detach()
     return flat.requires_grad_(), layout
 
 
@@ -89,17 +118,47 @@ def _owner(layout) -> torch.Tensor:
 
 
 def _masks(configs, widths, dtype):
-    """0/1 masks of the real weights of narrower members, or None if all have ``widths``."""
-    sizes = [(widths[0],) + c.hidden + (widths[-1],) for c in configs]
-    if all(s == tuple(widths) for s in sizes):
+    """0/1 masks of the trained weights (a member's own layers, its own widths), or
+    None when every member fills the whole stack."""
+    depth = len(widths) - 2
+    sizes = [member_sizes(c, widths[0], widths[-1], depth) for c in configs]
+    if all(s == tuple(widths) and len(c.hidden) == depth for s, c in zip(sizes, configs)):
         return None
     masks = []
     for k in range(len(widths) - 1):
         m = torch.zeros((len(configs), widths[k], widths[k + 1]), dtype=dtype)
-        for i, s in enumerate(sizes):
-            m[i, : s[k], : s[k + 1]] = 1.0
+        for i, (s, c) in enumerate(zip(sizes, configs)):
+            if k < len(c.hidden) or k == depth:
+                m[i, : s[k], : s[k + 1]] = 1.0
         masks.append(m)
     return masks
+
+
+def _pads(configs, widths, dtype):
+    """Per layer, None or (identity weights, bias mask) that turn the positions past a
+    shallower member's last hidden layer into fixed identity layers; None if no member
+    is shallower than the stack."""
+    depth = len(widths) - 2
+    if all(len(c.hidden) == depth for c in configs):
+        return None
+    pads = []
+    for k in range(depth + 1):
+        short = [i for i, c in enumerate(configs) if len(c.hidden) <= k < depth]
+        if not short:
+            pads.append(None)
+            continue
+        F = torch.zeros((len(configs), widths[k], widths[k + 1]), dtype=dtype)
+        keep = torch.ones((len(configs), 1, widths[k + 1]), dtype=dtype)
+        for i in short:
+            n = configs[i].hidden[-1]
+            F[i, :n, :n] = torch.eye(n, dtype=dtype)
+            keep[i] = 0.0
+        pads.append((F, keep))
+    return pads
+
+
+def _take_pads(pads, sel):
+    return None if pads is None else [None if p is None else (p[0][sel], p[1][sel]) for p in pads]
 
 
 class _Tanh(torch.autograd.Function):
@@ -122,11 +181,58 @@ def _activation(name: str):
     return _Tanh.apply if name == "tanh" else N.ACTIVATIONS[name]()
 
 
-def forward(weights, biases, masks, x, activation: str = "tanh", output_activation: str = "linear"):
+def member_activation(names):
+    """The hidden activation of a stack of members: one name for all, or one per member.
+
+    Returns a function of (B, n, width) tensors applying member ``b``'s own
+    activation to ``h[b]``, exact per member: members with the same activation
+    next to each other are run as one slice (:func:`robocal.train_batched`
+    orders its members so); otherwise each activation present is evaluated on
+    the whole stack and the members' own outputs selected.
+
+    >>> act = member_activation(["relu", "linear"])
+    >>> act(torch.tensor([[[-1.0]], [[-1.0]]])).flatten().tolist()
+    [0.0, -1.0]
+    """
+    if isinstance(names, str):
+        return _activation(names)
+    names = tuple(names)
+    kinds = sorted(set(names))
+    if len(kinds) == 1:
+        return _activation(kinds[0])
+    runs = [0] + [i for i in range(1, len(names)) if names[i] != names[i - 1]] + [len(names)]
+    if len(runs) - 1 == len(kinds):                       # contiguous: one slice per activation
+        pieces = [(a, b, _activation(names[a])) for a, b in zip(runs[:-1], runs[1:])]
+        return lambda h: torch.cat([fn(h[a:b]) for a, b, fn in pieces])
+    fns = [_activation(k) for k in kinds]
+    picks = [torch.as_tensor([n == k for n in names]).view(-1, 1, 1) for k in kinds]
+
+    def apply(h):
+        out = fns[0](h)
+        for fn, pick in zip(fns[1:], picks[1:]):
+            out = torch.where(pick, fn(h), out)
+        return out
+    return apply
+
+
+def layer_activations(configs, depth: int) -> list:
+    """Per stack layer, the function applying every member's activation there: its own
+    hidden activation, "linear" on its identity layers, the output activation last."""
+    acts = [member_activation([c.activation if k < len(c.hidden) else "linear" for c in configs])
+            for k in range(depth)]
+    return acts + [_activation(configs[0].output_activation)]
+
+
+def forward(weights, biases, masks, x, activation="tanh", output_activation: str = "linear",
+            pads=None, acts=None):
     """Batched MLP in normalised units: x (B, n, n_in) -> (B, n, n_out).
 
     ``weights[k]`` is (B, in_k, out_k), ``biases[k]`` (B, 1, out_k); ``masks``
     (same shapes as the weights, or None) zero the padding of narrower members.
+    ``activation``: a name, one name per member, or a function from
+    :func:`member_activation`. ``pads`` (from :func:`_pads`) makes the layers
+    past a shallower member's depth identities; ``acts`` (one function per
+    layer, :func:`layer_activations`) then replaces the two activations.
 
     Examples
     --------
@@ -134,25 +240,31 @@ def forward(weights, biases, masks, x, activation: str = "tanh", output_activati
     >>> forward(W, b, None, torch.ones(2, 4, 3, dtype=torch.float64)).shape
     torch.Size([2, 4, 1])
     """
-    act, out_act = _activation(activation), _activation(output_activation)
-    h, last = x, len(weights) - 1
+    if acts is None:
+        act = activation if callable(activation) else member_activation(activation)
+        acts = [act] * (len(weights) - 1) + [_activation(output_activation)]
+    h = x
     for k, (W, b) in enumerate(zip(weights, biases)):
         if masks is not None:
             W = W * masks[k]
-        h = torch.baddbmm(b, h, W)
-        h = out_act(h) if k == last else act(h)
+        if pads is not None and pads[k] is not None:
+            W = W + pads[k][0]
+            b = b * pads[k][1]
+        h = acts[k](torch.baddbmm(b, h, W))
     return h
 
 
 # --------------------------------------------------------------------------- result
 @dataclass(frozen=True, eq=False)
 class BatchedNetworks:
-    """``B`` trained networks of one depth; ``predict`` works in data units (mm).
+    """``B`` trained networks; ``predict`` works in data units (mm).
 
     Attributes
     ----------
     weights, biases : tuple of torch.Tensor
-        Per layer, (B, in, out) and (B, 1, out), zero-padded to the widest member.
+        Per stack layer, (B, in, out) and (B, 1, out), zero-padded to the widest
+        member; a shallower member's identity layers hold identity weights and its
+        output layer is the last.
     configs, x_normalizers, y_normalizers, histories : tuple, one entry per member
         As in :class:`robocal.nn.TrainedNetwork`.
     seconds : float
@@ -172,8 +284,20 @@ class BatchedNetworks:
 
     @property
     def val_mse(self) -> np.ndarray:
-        """(B,) validation MSE after the last epoch, mm^2 (NaN without validation data)."""
-        return np.array([h.val_mse[-1] for h in self.histories])
+        """(B,) validation MSE per coordinate (mm^2) of the weights kept (the best
+        holdout epoch; NaN without validation data)."""
+        return np.array([h.val_mse[h.best_epoch] if 0 <= h.best_epoch < len(h.val_mse)
+                         else np.nan for h in self.histories])
+
+    @property
+    def stop_reasons(self) -> tuple:
+        """Each member's ``history.stop_reason`` ("plateau", "max_epochs", ...)."""
+        return tuple(h.stop_reason for h in self.histories)
+
+    @property
+    def epochs_run(self) -> np.ndarray:
+        """(B,) epochs each member trained before it stopped."""
+        return np.array([h.epochs for h in self.histories])
 
     def predict(self, x):
         """Each member's outputs in data units.
@@ -184,9 +308,9 @@ class BatchedNetworks:
         xs = _members("x", x, len(self), self.weights[0].shape[1])
         cfg = self.configs[0]
         z = _padded([xn.transform(a) for xn, a in zip(self.x_normalizers, xs)], N.DTYPES[cfg.dtype])
+        acts = layer_activations(self.configs, len(self.weights) - 1)
         with torch.no_grad():
-            out = forward(self.weights, self.biases, None, z, cfg.activation,
-                          cfg.output_activation).numpy()
+            out = forward(self.weights, self.biases, None, z, acts=acts).numpy()
         preds = [yn.inverse(o[: len(a)]) for yn, o, a in zip(self.y_normalizers, out, xs)]
         return preds if isinstance(x, (list, tuple)) else np.stack(preds)
 
@@ -196,8 +320,9 @@ class BatchedNetworks:
         model = N.build_mlp(self.weights[0].shape[1], self.weights[-1].shape[2], cfg,
                             torch.Generator().manual_seed(0))
         with torch.no_grad():
-            for k, (W, b) in enumerate(zip(self.weights, self.biases)):
-                lin = model[2 * k]
+            for j, k in enumerate(_positions(cfg, len(self.weights) - 1)):
+                W, b = self.weights[k], self.biases[k]
+                lin = model[2 * j]
                 lin.weight.copy_(W[i, : lin.in_features, : lin.out_features].T)
                 lin.bias.copy_(b[i, 0, : lin.out_features])
         model.eval()
@@ -212,11 +337,3 @@ def _padded(arrays, dtype) -> torch.Tensor:
     for i, a in enumerate(arrays):
         out[i, : len(a)] = a
     return torch.as_tensor(out, dtype=dtype)
-
-
-def _affine_inverse(normalizers, dtype):
-    """Offsets and scales (B, 1, d) with ``inverse(z) = c0 + z * c1``."""
-    d = normalizers[0].low.shape[0]
-    c0 = np.stack([yn.inverse(np.zeros((1, d))) for yn in normalizers])
-    c1 = np.stack([yn.inverse(np.ones((1, d))) for yn in normalizers]) - c0
-    return torch.as_tensor(c0, dtype=dtype), torch.as_tensor(c1, dtype=dtype)

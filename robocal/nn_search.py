@@ -1,10 +1,10 @@
 """A genetic algorithm that tunes the network's hyperparameters (the paper's Fig. 6).
 
-The genome is mixed -- integers (hidden layers, neurons per layer, epochs),
-categories (activation, optimizer, loss, batch size, normalisation range) and a
-log-scaled real (learning rate) -- but :func:`robocal.ga.evolve` works on real
-vectors. So a genome is a point of ``[0, 1]^k`` that :class:`SearchSpace`
-decodes into a :class:`robocal.nn.NetworkConfig`:
+The genome is mixed -- integers (hidden layers, neurons per layer, the epochs
+cap), categories (activation, optimizer, loss, batch size, normalisation
+range) and a log-scaled real (learning rate). A genome is a point of
+``[0, 1]^k`` that :class:`SearchSpace` decodes into a
+:class:`robocal.nn.NetworkConfig`:
 
 * a category of ``K`` choices is ``min(floor(u K), K - 1)``;
 * an integer in ``[lo, hi]`` is ``round(lo (hi / lo)^u)`` (log-uniform);
@@ -13,14 +13,36 @@ decodes into a :class:`robocal.nn.NetworkConfig`:
 :meth:`SearchSpace.encode` is the inverse on decoded configurations.
 
 The fitness of a genome is the validation MSE (mm^2, mean squared distance
-over the output columns) of its network after training, never a test error.
-A generation's networks are grouped by :func:`robocal.nn_batch.batch_key`
-(same depth and activation) and each group trains as one batched model; the
-groups go through one ``map``-like callable, so ``map=executor.map`` spreads a
-generation over processes. Each configuration trains with a seed derived
-from the configuration itself and the search's seed, so its fitness does not
-depend on the grouping, the executor or the generation, and configurations
-seen before are not trained again.
+over the output columns) of its network trained *to convergence* -- the
+stopping rule of :func:`robocal.nn.train_network` (a holdout carved from the
+training rows, patience, best weights restored; the ``epochs`` gene is the
+cap) -- on validation rows the caller carves from the training data, never
+a test error. A generation's networks are grouped by batch size (and
+:func:`robocal.nn_batch.batch_key`) and each group trains as one batched
+model (members of different depths, widths and activations together); the groups go through one ``map``-like callable, so
+``map=executor.map`` spreads a generation over processes. Each configuration
+trains with a seed derived from the configuration itself and the search's
+seed, so its fitness does not depend on the grouping, the executor or the
+generation, and configurations seen before are not trained again.
+
+The GA (:func:`search_networks`) keeps the paper's operator order (Sect. 2
+pseudocode: selection, mutation, recombination) and is built not to collapse
+onto copies of its best individual, which a mutation tied to the population's
+spread does on a genome of categories:
+
+* **categorical genes mutate by random reset** (a new uniformly drawn choice
+  with probability ``p_reset``), numeric genes by a Gaussian of fixed width
+  ``sigma`` (in gene units) -- neither shrinks as the population agrees;
+* **niching by uniqueness**: a child that decodes to a configuration already in
+  the population or among its siblings is mutated again (up to ``retries``
+  times), so a generation holds distinct networks;
+* **restarts**: when the population holds fewer than ``min_genotypes``
+  distinct categorical genotypes (layers, activation, optimizer, loss, batch
+  size, range), everything but the elite is drawn anew.
+
+Per generation the history records the diversity: distinct categorical
+genotypes, distinct configurations and the mean spread (standard deviation)
+of the genes.
 """
 from __future__ import annotations
 
@@ -32,7 +54,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import ga
+from .ga_operators import sel_best, sel_tournament
 from . import nn as N
 from .nn_batch import batch_key, train_batched
 
@@ -70,14 +92,15 @@ class SearchSpace:
     learning_rate : (float, float)
         Range of the initial learning rate (log-uniform).
     base : NetworkConfig
-        Everything not searched (output activation, decay, dtype).
+        Everything not searched (output activation, decay and its floor, the
+        stopping rule's holdout, patience and min_delta, dtype).
 
     Examples
     --------
     >>> space = SearchSpace(layers=(1, 2))
     >>> space.n_genes
     10
-    >>> space.decode(space.encode(N.NetworkConfig(hidden=(8,), epochs=50))).hidden
+    >>> space.decode(space.encode(N.NetworkConfig(hidden=(8,), epochs=500))).hidden
     (8,)
     """
 
@@ -88,7 +111,7 @@ class SearchSpace:
     losses: tuple = ("mae", "mse", "huber")
     batch_sizes: tuple = (16, 32, 64, 128)
     norm_ranges: tuple = ((-1.0, 1.0), (0.0, 1.0), (-0.5, 0.5))
-    epochs: tuple = (20, 200)
+    epochs: tuple = (100, 1000)
     learning_rate: tuple = (1e-4, 3e-2)
     base: N.NetworkConfig = N.NetworkConfig()
 
@@ -102,6 +125,9 @@ class SearchSpace:
                 if v not in valid:
                     raise ValueError(f"{name}: unknown value {v!r}; valid choices are {sorted(valid)}")
             object.__setattr__(self, name, values)
+        if "lbfgs" in self.optimizers:
+            raise ValueError("optimizers: 'lbfgs' (full-batch, line search) is not batched; "
+                             "the search trains mini-batch optimizers only")
         for name in ("layers", "neurons", "epochs"):
             lo, hi = (int(v) for v in getattr(self, name))
             if not 1 <= lo <= hi:
@@ -130,6 +156,19 @@ class SearchSpace:
     @property
     def n_genes(self) -> int:
         return len(self.gene_names)
+
+    @property
+    def categorical(self) -> np.ndarray:
+        """Indices of the categorical genes (layers, activation, optimizer, loss,
+        batch size, normalisation range)."""
+        k = 1 + self.layers[1]
+        return np.array([0, k, k + 1, k + 2, k + 3, k + 4])
+
+    def genotype(self, config: N.NetworkConfig) -> tuple:
+        """The categorical genotype of a configuration: (layers, activation,
+        optimizer, loss, batch size, normalisation range)."""
+        return (len(config.hidden), config.activation, config.optimizer, config.loss,
+                config.batch_size, config.norm_range)
 
     def decode(self, genes) -> N.NetworkConfig:
         """Genome (n_genes,) in [0, 1] -> NetworkConfig."""
@@ -201,17 +240,29 @@ def config_seed(config: N.NetworkConfig, seed: int = 0) -> int:
 
 # --------------------------------------------------------------------------- fitness
 def train_fitness(task) -> list:
-    """Validation MSE (mm^2, squared distance) of a group of configurations.
+    """Train a group of configurations to convergence and score them.
 
-    ``task`` = ``(x, y, x_val, y_val, configs, seeds, num_threads)``; all
+    ``task`` = ``(x, y, x_val, y_val, configs, seeds, num_threads)``; the
     configurations share :func:`robocal.nn_batch.batch_key` and train as one
-    batched model. A module-level function, so a process pool can run it.
+    batched model (each with its own stopping rule). Returns one dict per
+    configuration: ``fitness`` (validation MSE, mean squared distance, mm^2;
+    :data:`PENALTY` when not finite), ``train_mse`` (the fitted rows, same
+    unit), ``epochs`` run, ``best_epoch`` and ``stop_reason``. A module-level
+    function, so a process pool can run it.
     """
     x, y, x_val, y_val, configs, seeds, threads = task
     nets = train_batched(x, y, list(configs), rng=list(seeds), num_threads=threads)
     pred = nets.predict(x_val)
     err = np.mean(np.sum((pred - y_val[None]) ** 2, axis=-1), axis=-1)
-    return [float(e) if np.isfinite(e) else PENALTY for e in err]
+    out = []
+    for e, h in zip(err, nets.histories):
+        best = h.best_epoch if 0 <= h.best_epoch < h.epochs else h.epochs - 1
+        train = float(h.train_mse[best]) * y.shape[1]
+        out.append({"fitness": float(e) if np.isfinite(e) else PENALTY,
+                    "train_mse": train if np.isfinite(train) else PENALTY,
+                    "epochs": h.epochs, "best_epoch": int(h.best_epoch),
+                    "stop_reason": h.stop_reason})
+    return out
 
 
 def split_validation(x, y, val_fraction: float = 0.2, rng=None):
@@ -235,28 +286,22 @@ def split_validation(x, y, val_fraction: float = 0.2, rng=None):
 
 
 class _Fitness:
-    """``evaluate`` for :func:`robocal.ga.evolve`: decode, group, map, cache, record."""
+    """Decode, group, map, cache: the fitness of a whole population at once."""
 
     def __init__(self, space, data, seed, map_fn, threads):
         self.space, self.data, self.seed, self.map, self.threads = space, data, seed, map_fn, threads
         self.cache: dict = {}
-        self.calls: list = []  # per call: (configs, fitness array, networks trained)
 
-    def __call__(self, population) -> np.ndarray:
-        configs = self.space.decode_population(population)
+    def __call__(self, configs) -> tuple[np.ndarray, int]:
         todo = sorted({c for c in configs if c not in self.cache}, key=repr)
         groups: dict = {}
-        for c in todo:
-            groups.setdefault(batch_key(c), []).append(c)
+        for c in todo:   # one batched model per batch size (no padded rows); depths mix
+            groups.setdefault((batch_key(c), c.batch_size), []).append(c)
         tasks = [(*self.data, tuple(g), tuple(config_seed(c, self.seed) for c in g), self.threads)
                  for g in groups.values()]
-        for group, errs in zip(groups.values(), self.map(train_fitness, tasks)):
-            self.cache.update(zip(group, errs))
-        fitness = np.array([self.cache[c] for c in configs])
-        self.calls.append((configs, fitness, len(todo)))
-        log.info("generation %d: %d new networks in %d batches, best %.4g", len(self.calls) - 1,
-                 len(todo), len(tasks), fitness.min())
-        return fitness
+        for group, records in zip(groups.values(), self.map(train_fitness, tasks)):
+            self.cache.update(zip(group, records))
+        return np.array([self.cache[c]["fitness"] for c in configs]), len(todo)
 
 
 # --------------------------------------------------------------------------- the search
@@ -274,12 +319,21 @@ class SearchResult:
         Its training seed: ``train_network(x_train, y_train, best, rng=best_seed)``
         reproduces the network the search scored.
     history : dict of (generations + 1,) arrays
-        "best" and "median" validation MSE of the population (mm^2),
-        "new" (networks trained in that generation), "seconds" since the start.
+        "best" and "median" validation MSE of the population (mm^2), "new"
+        (networks trained in that generation), "seconds" since the start, and
+        the diversity: "genotypes" (distinct categorical genotypes, see
+        :meth:`SearchSpace.genotype`), "distinct" (distinct configurations),
+        "spread" (mean over genes of the population's standard deviation, gene
+        units), "restart" (1 where the population was re-drawn),
+        "converged" (fraction of the population whose training stopped on
+        the holdout plateau).
     evaluated : tuple of (NetworkConfig, float)
         Every distinct configuration scored, best first.
-    ga : robocal.ga.GAResult
-        The GA's own result (genomes in [0, 1]).
+    records : dict
+        NetworkConfig -> its training record (fitness, train_mse, epochs,
+        best_epoch, stop_reason; see :func:`train_fitness`).
+    population : (population, n_genes) array
+        The last generation's genomes (in [0, 1]).
     seconds : float
     """
 
@@ -288,19 +342,13 @@ class SearchResult:
     best_seed: int
     history: dict = field(repr=False)
     evaluated: tuple = field(repr=False)
-    ga: ga.GAResult = field(repr=False)
+    records: dict = field(repr=False)
+    population: np.ndarray = field(repr=False)
     seconds: float = 0.0
 
-
-def _population_history(calls, elite: int) -> tuple[np.ndarray, np.ndarray]:
-    """Best and median fitness of each generation's population (elitism as robocal.ga)."""
-    fit = calls[0][1]
-    best, median = [fit.min()], [np.median(fit)]
-    for _, child, _ in calls[1:]:
-        fit = np.concatenate([fit[ga.sel_best(fit, elite)], child])
-        best.append(fit.min())
-        median.append(np.median(fit))
-    return np.array(best), np.array(median)
+    @property
+    def generations(self) -> int:
+        return len(self.history["best"]) - 1
 
 
 def _search_data(x, y, x_val, y_val, val_fraction, rng):
@@ -318,11 +366,45 @@ def _search_data(x, y, x_val, y_val, val_fraction, rng):
     return x, y, x_val, y_val
 
 
+def _mutate(genes, space, p_reset, sigma, rng):
+    """Random reset of categorical genes (prob. ``p_reset`` each), a fixed-width
+    Gaussian on the numeric ones (reflected into [0, 1])."""
+    g = genes.copy()
+    cat = np.zeros(g.shape[-1], bool)
+    cat[space.categorical] = True
+    reset = (rng.random(g.shape) < p_reset) & cat
+    g = np.where(reset, rng.random(g.shape), g)
+    g = np.where(cat, g, g + sigma * rng.standard_normal(g.shape))
+    g = np.abs(g)
+    g = np.where(g > 1.0, 2.0 - g, g)
+    return np.clip(g, 0.0, 1.0)
+
+
+def _recombine(parents, rng):
+    """Uniform crossover of consecutive pairs: each gene from either parent."""
+    a, b = parents[0::2], parents[1::2]
+    swap = rng.random(a.shape) < 0.5
+    return np.concatenate([np.where(swap, b, a), np.where(swap, a, b)])
+
+
+def _diversity(space, pop, configs) -> tuple[int, int, float]:
+    return (len({space.genotype(c) for c in configs}), len(set(configs)),
+            float(np.mean(pop.std(axis=0))))
+
+
 def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpace(), rng=None, *,
                     population: int = 16, generations: int = 8, map=map, initial=(),
-                    val_fraction: float = 0.2, num_threads: int | None = 1,
-                    **ga_options) -> SearchResult:
+                    val_fraction: float = 0.2, num_threads: int | None = 1, elite: int = 2,
+                    tournsize: int = 3, p_reset: float = 0.15, sigma: float = 0.1,
+                    retries: int = 5, min_genotypes: int | None = None,
+                    max_seconds: float | None = None, callback=None) -> SearchResult:
     """GA search of network hyperparameters minimising the validation MSE.
+
+    Each generation: tournament **selection** of parents, **mutation** (random
+    reset of categorical genes, fixed Gaussian on the numeric ones), uniform
+    **recombination**, duplicate children mutated again, then the ``elite``
+    best of the old population join the children. Every network trains to
+    convergence (the stopping rule of ``space.base``; the epochs gene caps it).
 
     Parameters
     ----------
@@ -344,8 +426,20 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
         Configurations placed in the first population.
     num_threads : int or None
         Torch threads per batched training.
-    **ga_options
-        Other :class:`robocal.ga.GAOptions` fields (elite, max_seconds, ...).
+    elite, tournsize : int
+        Individuals kept unchanged; tournament size of the selection.
+    p_reset, sigma : float
+        Per-gene probability of re-drawing a categorical gene; width of the
+        Gaussian mutation of the numeric genes (gene units, [0, 1]).
+    retries : int
+        Extra mutations of a child that duplicates another configuration.
+    min_genotypes : int, optional
+        Restart (re-draw all but the elite) when fewer distinct categorical
+        genotypes remain; default ``max(2, population // 4)``.
+    max_seconds : float, optional
+        Stop after the generation that passes this wall time.
+    callback : callable, optional
+        ``callback(generation, history)`` after every generation (progress bars).
 
     Returns
     -------
@@ -354,25 +448,77 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
     Examples
     --------
     >>> x = np.linspace(0, 100, 40)[:, None]
-    >>> res = search_networks(x, x ** 0.5, space=SearchSpace(layers=(1, 1), epochs=(2, 4)),
-    ...                       rng=0, population=4, generations=1, elite=1)
+    >>> space = SearchSpace(layers=(1, 1), epochs=(2, 4))
+    >>> res = search_networks(x, x ** 0.5, space=space, rng=0, population=4, generations=1, elite=1)
     >>> len(res.history["median"]), res.best_fitness >= 0
     (2, True)
     """
     t0 = time.perf_counter()
     rng = np.random.default_rng(rng)
     data = _search_data(x, y, x_val, y_val, val_fraction, rng)
+    population, generations, elite = int(population), int(generations), int(elite)
+    if elite < 0 or population < max(2, elite + 1):
+        raise ValueError(f"population: expected at least max(2, elite + 1) = {max(2, elite + 1)} "
+                         f"individuals (elite {elite}), got {population}")
+    if generations < 0:
+        raise ValueError(f"generations: expected an integer >= 0, got {generations}")
+    if not (0 <= p_reset <= 1 and sigma >= 0):
+        raise ValueError(f"p_reset, sigma: expected 0 <= p_reset <= 1 and sigma >= 0, "
+                         f"got {p_reset}, {sigma}")
+    min_genotypes = max(2, population // 4) if min_genotypes is None else int(min_genotypes)
     seed = int(rng.integers(2**62))
     fitness = _Fitness(space, data, seed, map, num_threads)
-    start = np.array([space.encode(c) for c in initial]) if len(initial) else None
-    result = ga.evolve(fitness, np.zeros(space.n_genes), np.ones(space.n_genes), rng,
-                       initial=start, population=population, generations=generations, **ga_options)
-    best_hist, median = _population_history(fitness.calls, ga.GAOptions(population=population,
-                                                                        **ga_options).elite)
-    seen = sorted(fitness.cache.items(), key=lambda kv: kv[1])
-    best = space.decode(result.best)
-    new = np.array([n for _, _, n in fitness.calls])
-    history = {"best": best_hist, "median": median, "new": new,
-               "seconds": np.asarray(result.history["seconds"])}
-    return SearchResult(best, float(fitness.cache[best]), config_seed(best, seed), history,
-                        tuple(seen), result, time.perf_counter() - t0)
+
+    pop = rng.random((population, space.n_genes))
+    if len(initial):
+        start = np.array([space.encode(c) for c in initial])[:population]
+        pop[: len(start)] = start
+    configs = space.decode_population(pop)
+    fit, new = fitness(configs)
+    hist = {k: [] for k in ("best", "median", "new", "seconds", "genotypes", "distinct",
+                            "spread", "restart", "converged")}
+
+    def record(restart):
+        n_geno, n_distinct, spread = _diversity(space, pop, configs)
+        conv = np.mean([fitness.cache[c]["stop_reason"] == "plateau" for c in configs])
+        for k, v in (("best", fit.min()), ("median", np.median(fit)), ("new", new),
+                     ("seconds", time.perf_counter() - t0), ("genotypes", n_geno),
+                     ("distinct", n_distinct), ("spread", spread), ("restart", int(restart)),
+                     ("converged", conv)):
+            hist[k].append(v)
+        log.info("generation %d: %d new networks, best %.4g, %d genotypes", len(hist["best"]) - 1,
+                 new, fit.min(), n_geno)
+        if callback is not None:
+            callback(len(hist["best"]) - 1, hist)
+
+    record(False)
+    for _ in range(generations):
+        if max_seconds is not None and time.perf_counter() - t0 >= max_seconds:
+            break
+        n_child = population - elite
+        parents = pop[sel_tournament(fit, n_child + n_child % 2, tournsize, rng)]   # selection
+        children = _mutate(parents, space, p_reset, sigma, rng)                       # mutation
+        children = _recombine(children, rng)[:n_child]                                # recombination
+        keep = sel_best(fit, elite)
+        taken = set(configs[i] for i in keep)
+        for i in range(n_child):                                 # niching: distinct children
+            c = space.decode(children[i])
+            for _ in range(retries):
+                if c not in taken:
+                    break
+                children[i] = _mutate(children[i], space, max(p_reset, 0.5), sigma, rng)
+                c = space.decode(children[i])
+            taken.add(c)
+        pop = np.concatenate([pop[keep], children])
+        configs = space.decode_population(pop)
+        restart = _diversity(space, pop, configs)[0] < min_genotypes
+        if restart:                                              # restart all but the elite
+            pop[elite:] = rng.random((population - elite, space.n_genes))
+            configs = space.decode_population(pop)
+        fit, new = fitness(configs)
+        record(restart)
+    best = configs[int(np.argmin(fit))]
+    seen = sorted(((c, r["fitness"]) for c, r in fitness.cache.items()), key=lambda kv: kv[1])
+    history = {k: np.asarray(v) for k, v in hist.items()}
+    return SearchResult(best, float(fitness.cache[best]["fitness"]), config_seed(best, seed), history,
+                        tuple(seen), dict(fitness.cache), pop, time.perf_counter() - t0)

@@ -1,4 +1,4 @@
-"""Batched training of many networks: same numbers as one after another."""
+"""Batched training of many networks: same numbers as one after another, same stopping rule."""
 import numpy as np
 import pytest
 import torch
@@ -87,11 +87,33 @@ def test_member_is_an_ordinary_trained_network():
     np.testing.assert_allclose(net.predict(x), bat.predict(x)[1], atol=1e-9)
 
 
-def test_batch_key_and_mixed_depths_rejected():
-    assert NB.batch_key(BASE) == (2, "tanh", "linear", "float64")
+def test_batch_key_and_mixed_output_activations_rejected():
+    assert NB.batch_key(BASE) == ("linear", "float64")
+    assert NB.batch_key(BASE.replace(activation="relu", hidden=(3,))) == NB.batch_key(BASE)
     x, y = _data()
     with pytest.raises(ValueError, match="configs"):
-        NB.train_batched(x, y, [BASE, BASE.replace(hidden=(5,))], rng=[0, 1])
+        NB.train_batched(x, y, [BASE, BASE.replace(output_activation="tanh")], rng=[0, 1])
+    with pytest.raises(ValueError, match="configs"):
+        NB.train_batched(x, y, [BASE, BASE.replace(dtype="float32")], rng=[0, 1])
+
+
+def test_mixed_depths_and_activations_equal_train_network():
+    """Shallower members pass through fixed identity layers: exact, and untrained."""
+    x, y = _data()
+    xv, yv = _data(1, 30)
+    configs = [BASE.replace(hidden=(7,), activation="relu"), BASE.replace(hidden=(4, 9, 5)),
+               BASE.replace(hidden=(12, 3), activation="softplus", optimizer="adamw"),
+               BASE.replace(hidden=(20,), activation="elu", optimizer="sgd", learning_rate=0.05)]
+    seeds = [21, 22, 23, 24]
+    bat = NB.train_batched(x, y, configs, rng=seeds, x_val=xv, y_val=yv)
+    for i, c in enumerate(configs):
+        ref = N.train_network(x, y, c, rng=seeds[i], x_val=xv, y_val=yv)
+        net = bat.member(i)
+        assert [tuple(p.shape) for p in net.model.parameters()] == \
+            [tuple(p.shape) for p in ref.model.parameters()]
+        assert _max_weight_diff(net, ref) < 1e-9
+        np.testing.assert_allclose(bat.histories[i].val_mse, ref.history.val_mse, rtol=1e-8)
+        np.testing.assert_allclose(bat.predict(xv)[i], ref.predict(xv), atol=1e-8)
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -117,3 +139,90 @@ def test_nan_rows_are_reported():
     x[3, 1] = np.inf
     with pytest.raises(ValueError, match=r"x.*rows \[3\]"):
         NB.train_batched(x, y, BASE, rng=0, n_members=2)
+
+
+# --------------------------------------------------------------------------- the stopping rule
+STOP = BASE.replace(epochs=80, patience=4, min_learning_rate=1e-4)
+
+
+def _same_training(bat, seq, rtol=1e-8):
+    for i, net in enumerate(seq):
+        h, g = bat.histories[i], net.history
+        assert (h.stop_reason, h.best_epoch, h.epochs, h.n_holdout) == \
+            (g.stop_reason, g.best_epoch, g.epochs, g.n_holdout)
+        assert _max_weight_diff(bat.member(i), net) < 1e-9
+        for key in ("train_loss", "train_mse", "holdout_mse", "val_mse"):
+            np.testing.assert_allclose(getattr(h, key), getattr(g, key), rtol=rtol)
+
+
+def test_stopping_rule_equals_train_network_member_by_member():
+    """Members stopping at different epochs for different reasons (which also compacts
+    the stack) end exactly as train_network ends each of them."""
+    x, y = _data()
+    xv, yv = _data(1, 30)
+    configs = [STOP, STOP.replace(patience=2, hidden=(5,), activation="relu"),
+               STOP.replace(holdout=0.0, epochs=15, optimizer="sgd", activation="elu"),
+               STOP.replace(batch_size=8, loss="mse", optimizer="rmsprop", holdout=0.3),
+               STOP.replace(epochs=6, patience=100, activation="sigmoid")]
+    seeds = [3, 4, 5, 6, 7]
+    bat = NB.train_batched(x, y, configs, rng=seeds, x_val=xv, y_val=yv)
+    seq = NB.train_sequential(x, y, configs, rng=seeds, x_val=xv, y_val=yv)
+    _same_training(bat, seq)
+    reasons = bat.stop_reasons
+    assert reasons[2] == "no_holdout" and reasons[4] == "max_epochs"
+    assert "plateau" in reasons
+    assert len(set(bat.epochs_run)) >= 3            # members really stopped apart
+    assert bat.histories[3].n_holdout == round(0.3 * len(x))
+
+
+def test_best_weights_restored_and_holdout_rows_not_fitted():
+    x, y = _data()
+    bat = NB.train_batched(x, y, STOP.replace(patience=3), rng=[0, 1])
+    for i, h in enumerate(bat.histories):
+        assert h.stop_reason == "plateau"
+        assert h.epochs == h.best_epoch + 1 + 3      # stopped `patience` epochs after the best
+        assert h.holdout_mse[h.best_epoch] == np.nanmin(h.holdout_mse)
+        # the member predicts with the best epoch's weights: over all its rows, the
+        # row-weighted mean of that epoch's fitted and held-out MSE
+        err = N.mse(bat.member(i).predict(x), y)
+        n_h = h.n_holdout
+        expect = (h.train_mse[h.best_epoch] * (len(x) - n_h) + h.holdout_mse[h.best_epoch] * n_h) / len(x)
+        assert err == pytest.approx(expect, rel=1e-9)
+
+
+def test_diverging_member_is_stopped_alone():
+    x, y = _data()
+    configs = [STOP.replace(optimizer="sgd", loss="mse", learning_rate=1e8, min_learning_rate=1e8),
+               STOP]
+    bat = NB.train_batched(x, y, configs, rng=[1, 2])
+    seq = NB.train_sequential(x, y, configs, rng=[1, 2])
+    assert seq[0].history.stop_reason == bat.histories[0].stop_reason == "diverged"
+    assert bat.histories[1].stop_reason == seq[1].history.stop_reason != "diverged"
+    assert _max_weight_diff(bat.member(1), seq[1]) < 1e-9
+
+
+def test_learning_rate_floor_keeps_training_alive():
+    """With a decay that would freeze the rate, the floor keeps the members learning."""
+    x, y = _data()
+    frozen = STOP.replace(decay_steps=1, decay_rate=0.1, epochs=40, patience=40, holdout=0.0)
+    floor = NB.train_batched(x, y, frozen.replace(min_learning_rate=1e-3), rng=[0])
+    none = NB.train_batched(x, y, frozen.replace(min_learning_rate=0.0), rng=[0])
+    a, b = floor.histories[0].train_mse, none.histories[0].train_mse
+    assert b[-1] == pytest.approx(b[5], rel=1e-6)     # rate ~0 after a few steps: nothing moves
+    assert a[-1] < 0.5 * a[5]
+    _same_training(floor, NB.train_sequential(x, y, frozen.replace(min_learning_rate=1e-3), rng=[0]))
+
+
+def test_lbfgs_members_are_refused_with_a_pointer():
+    x, y = _data()
+    with pytest.raises(ValueError, match="lbfgs.*train_sequential"):
+        NB.train_batched(x, y, [BASE, N.LBFGS_CONFIG.replace(hidden=(12, 12))], rng=[0, 1])
+
+
+def test_batched_training_is_deterministic_with_stops():
+    x, y = _data()
+    configs = [STOP, STOP.replace(patience=2), STOP.replace(activation="softplus")]
+    a = NB.train_batched(x, y, configs, rng=5)
+    b = NB.train_batched(x, y, configs, rng=5)
+    assert all(torch.equal(p, q) for p, q in zip(a.weights + a.biases, b.weights + b.biases))
+    assert a.stop_reasons == b.stop_reasons

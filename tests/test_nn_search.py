@@ -1,4 +1,4 @@
-"""GA search of network hyperparameters: genome, fitness, executors, bad input."""
+"""GA search of network hyperparameters: genome, converged fitness, diversity, executors, bad input."""
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from functools import partial
@@ -12,7 +12,8 @@ from robocal import nn as N
 from robocal import nn_search as S
 
 SPACE = S.SearchSpace()
-TINY = S.SearchSpace(layers=(1, 2), neurons=(2, 8), epochs=(2, 6), batch_sizes=(8, 16))
+TINY = S.SearchSpace(layers=(1, 2), neurons=(2, 8), epochs=(4, 30), batch_sizes=(8, 16),
+                     base=N.NetworkConfig(patience=3))
 
 
 def _data(seed=0, n=48):
@@ -35,7 +36,7 @@ def test_encode_decode_every_category():
         for opt in SPACE.optimizers:
             for loss in SPACE.losses:
                 c = N.NetworkConfig(hidden=(4, 64, 17), activation=act, optimizer=opt, loss=loss,
-                                    batch_size=128, norm_range=(0.0, 1.0), epochs=20,
+                                    batch_size=128, norm_range=(0.0, 1.0), epochs=100,
                                     learning_rate=1e-4)
                 assert SPACE.decode(SPACE.encode(c)) == c
 
@@ -44,8 +45,8 @@ def test_gene_layout_and_bounds():
     assert SPACE.gene_names[:4] == ("layers", "neurons1", "neurons2", "neurons3")
     assert SPACE.n_genes == 11
     lo, hi = SPACE.decode(np.zeros(11)), SPACE.decode(np.ones(11))
-    assert (len(lo.hidden), lo.hidden[0], lo.epochs, lo.learning_rate) == (1, 4, 20, 1e-4)
-    assert (len(hi.hidden), hi.hidden[0], hi.epochs, hi.learning_rate) == (3, 64, 200, 0.03)
+    assert (len(lo.hidden), lo.hidden[0], lo.epochs, lo.learning_rate) == (1, 4, 100, 1e-4)
+    assert (len(hi.hidden), hi.hidden[0], hi.epochs, hi.learning_rate) == (3, 64, 1000, 0.03)
 
 
 @pytest.mark.parametrize("field, bad", [("activations", ("tanh", "swish")), ("optimizers", ("lbfgs",)),
@@ -83,6 +84,49 @@ def test_search_improves_and_history_is_consistent():
     assert res.best_fitness == pytest.approx(best[-1])
     assert res.evaluated[0] == (res.best, res.best_fitness)
     assert all(a[1] <= b[1] for a, b in zip(res.evaluated, res.evaluated[1:]))
+
+
+def test_networks_train_to_their_stop_and_records_say_why():
+    res = _search()
+    reasons = {r["stop_reason"] for r in res.records.values()}
+    assert reasons <= {"plateau", "max_epochs", "diverged"} and "plateau" in reasons
+    for c, r in res.records.items():
+        assert 1 <= r["epochs"] <= c.epochs
+        if r["stop_reason"] == "plateau":
+            assert r["epochs"] == r["best_epoch"] + 1 + c.patience
+    assert set(res.records) == {c for c, _ in res.evaluated}
+    assert np.all((res.history["converged"] >= 0) & (res.history["converged"] <= 1))
+
+
+def test_diversity_is_recorded_and_does_not_collapse():
+    """Random-reset mutation, distinct children and restarts keep many genotypes alive."""
+    res = _search(generations=8, population=8)
+    g, d = res.history["genotypes"], res.history["distinct"]
+    assert len(g) == len(d) == len(res.history["spread"]) == 9
+    assert np.all(d == 8)                  # niching: every individual a distinct configuration
+    assert g.min() >= 2 and np.median(g) >= 4
+    assert np.all(res.history["spread"] > 0.05)
+
+
+def test_restart_redraws_all_but_the_elite():
+    res = _search(generations=3, population=6, min_genotypes=7)   # always below: restart each time
+    assert res.history["restart"].tolist() == [0, 1, 1, 1]
+    assert np.all(np.diff(res.history["best"]) <= 0)            # the elite survives the restarts
+
+
+def test_operator_order_and_mutation_keep_genes_in_bounds():
+    rng = np.random.default_rng(0)
+    genes = rng.random((50, TINY.n_genes))
+    out = S._mutate(genes, TINY, 1.0, 0.3, rng)
+    assert np.all((out >= 0) & (out <= 1))
+    cat = TINY.categorical
+    num = np.setdiff1d(np.arange(TINY.n_genes), cat)
+    assert not np.allclose(out[:, cat], genes[:, cat]) and not np.allclose(out[:, num], genes[:, num])
+    same = S._mutate(genes, TINY, 0.0, 0.0, rng)
+    np.testing.assert_array_equal(same, genes)
+    kids = S._recombine(genes[:4], rng)
+    assert kids.shape == (4, TINY.n_genes)
+    assert np.all((kids[0] == genes[0]) | (kids[0] == genes[1]))
 
 
 def test_best_seed_reproduces_the_scored_network():
@@ -124,6 +168,10 @@ def test_validation_split_when_no_validation_set():
 
 
 @pytest.mark.parametrize("kwargs, match", [
+    (dict(population=1, elite=0), "population"),
+    (dict(population=3, elite=3), "population"),
+    (dict(generations=-1), "generations"),
+    (dict(p_reset=1.5), "p_reset"),
     (dict(x=np.full((10, 2), np.nan)), "x"),
     (dict(y=np.ones((9, 2))), "y"),
     (dict(x_val=np.ones((4, 2)), y_val=None), "x_val, y_val"),
@@ -132,10 +180,11 @@ def test_validation_split_when_no_validation_set():
 ])
 def test_bad_input_names_the_argument(kwargs, match):
     x, y = _data(n=10)
-    args = dict(x=x, y=y, x_val=x[:3], y_val=y[:3])
+    args = dict(x=x, y=y, x_val=x[:3], y_val=y[:3], space=TINY, population=4, generations=1,
+                elite=1)
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
-        S.search_networks(**args, space=TINY, population=4, generations=1, elite=1)
+        S.search_networks(**args)
 
 
 @pytest.mark.parametrize("n, frac, match", [(2, 0.2, "x"), (3, 0.1, "x"), (10, 1.5, "val_fraction")])

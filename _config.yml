@@ -56,7 +56,13 @@ sphinx:
     # extra_extensions: this list replaces the computed one)
     extensions: [sphinx_togglebutton, sphinx_copybutton, myst_nb, jupyter_book, sphinx_comments,
                  sphinx_external_toc, sphinx.ext.intersphinx, sphinx_design, sphinx_book_theme,
-                 sphinxcontrib.bibtex, sphinx_jupyterbook_latex, sphinx_multitoc_numbering]
+                 sphinxcontrib.bibtex, sphinx_jupyterbook_latex, sphinx_multitoc_numbering,
+                 sphinx.ext.autodoc, sphinx.ext.napoleon]
+    # the API reference (book/api.md, written by tools/api_page.py): numpydoc sections
+    napoleon_numpy_docstring: true
+    napoleon_google_docstring: false
+    autodoc_member_order: bysource
+    autodoc_typehints: description
     # Markdown printed by code cells (display(Markdown(...)), glued text) is MyST, so its
     # tables render as tables (CommonMark, the default, has no tables)
     nb_render_markdown_format: myst

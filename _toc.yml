@@ -18,4 +18,5 @@ parts:
   - caption: Back matter
     chapters:
       - file: book/10_appendix
+      - file: book/api
       - file: book/references

@@ -44,7 +44,7 @@ def _fit_frames(problem, rng=None, **options) -> Fit:
     return dataclasses.replace(fit, robot=framed)
 
 
-#: method name -> function(problem, rng, **options) returning a
+#: method name -> ``function(problem, rng, **options)`` returning a
 #: :class:`~robocal.calibration_methods.Fit` (wrapped into a
 #: :class:`CalibrationResult`) or a finished result object with a ``seconds``
 #: field (returned as it is, e.g. the "nn" method's).  New methods are added here.

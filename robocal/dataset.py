@@ -89,11 +89,15 @@ def random_errors(robot: SerialRobot, rng=None, angle: float = 0.0015, length: f
         Scale of the a and d errors, mm. Default 0.5 mm.
     distribution : {"normal", "uniform"}
 
+    Notes
+    -----
     The paper does not give the size of its simulated robot's errors (its
     [1e-8, 1e-2], ``PAPER_ERROR_RANGE``, is the initialisation range of its
     GA's individuals); the defaults here are typical of a real industrial arm.
     :func:`make_scaled_dataset` scales a table to a given before-calibration error.
 
+    Examples
+    --------
     >>> from robocal import kr6r900
     >>> random_errors(kr6r900(), rng=0).shape
     (6, 4)
@@ -217,7 +221,7 @@ def make_train_test(nominal: SerialRobot, true: SerialRobot, n_train: int, n_tes
 # --- error magnitude matched to a "before calibration" value --------------------------
 
 #: Readings of a "mean squared error" of position differences d = P_m - P_i (N, 3) mm:
-#: the mean over poses and axes of d^2 (mm^2), the mean over poses of |d|^2 (mm^2),
+#: the mean over poses and axes of d^2 (mm^2), the mean over poses of ``|d|^2`` (mm^2),
 #: and the root of the latter (mm). The same strings as ``robocal.paper.MSE_UNIT_READINGS``.
 MSE_READINGS = ("per-axis mm^2", "per-pose mm^2", "RMS mm")
 

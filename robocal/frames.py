@@ -155,7 +155,7 @@ class FrameFit:
     tool : (3,) probe point in the flange frame, mm
     residuals : (N, 3) model minus measured, mm
     rms : float, root mean square of the residual distances, mm (all rows)
-    sigma : float, robust per-axis residual scale, mm: sqrt(median |r_i|^2 / 2.366)
+    sigma : float, robust per-axis residual scale, mm: ``sqrt(median |r_i|^2 / 2.366)``
     outliers : (K,) int, rows with residual distance > ``k * sigma``
         (and > 1e-9 mm), from the final residuals
     k : float

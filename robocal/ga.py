@@ -70,29 +70,41 @@ __all__ = [
 class GAOptions:
     """Settings of :func:`evolve`.
 
-    population : individuals per generation (the paper: 30).
-    generations, max_seconds, target : stopping rules; the first to fire
-        wins.  ``target`` stops when the best fitness is <= target.  With
-        none of the three, ``generations`` defaults to 1000.
-    patience, rtol : convergence -- stop when the best fitness improved by
-        less than ``rtol`` (relative) over the last ``patience`` generations,
-        or when the step fell below ``min_step`` (relative to the bounds).
+    Attributes
+    ----------
+    population : int
+        Individuals per generation (the paper: 30).
+    generations, max_seconds, target : int, float, float or None
+        Stopping rules; the first to fire wins. ``target`` stops when the
+        best fitness is <= target. With none of the three, ``generations``
+        defaults to 1000.
+    patience, rtol : int or None, float
+        Convergence: stop when the best fitness improved by less than
+        ``rtol`` (relative) over the last ``patience`` generations, or when
+        the step fell below ``min_step`` (relative to the bounds).
         ``patience=None`` switches the rule off.
-    elite : best individuals copied unchanged into the next generation.
-    tournsize, crossover ("line", "blend", "sbx"), cx_prob, alpha, eta.
-    mut_prob : per-gene mutation probability.
-    mutation : "gaussian" (independent genes, sigma = step x the
-        population's spread per gene) or "correlated" (:func:`mut_correlated`).
-    step : initial step multiplier.
-    adapt : how the step follows progress:
-        "elite" (default) -- multiply by ``1/factor`` after a generation whose
-        best child beat the elite, by ``factor`` otherwise (a 1/2 success
-        rule on the elite); "one_fifth" -- Rechenberg's rule on the fraction
-        of children that beat their better parent; "decay" -- the fixed
-        schedule ``step * decay**generation`` times the bound width (no
-        feedback; the plain GA that stalls).
-    spread_weight : 1 scales the Gaussian sigma by the population spread per
-        gene, 0 by the bound width.
+    elite : int
+        Best individuals copied unchanged into the next generation.
+    tournsize, crossover, cx_prob, alpha, eta
+        Tournament size; crossover ("line", "blend", "sbx") and its
+        probability and shape parameters.
+    mut_prob : float
+        Per-gene mutation probability.
+    mutation : str
+        "gaussian" (independent genes, sigma = step x the population's
+        spread per gene) or "correlated" (:func:`mut_correlated`).
+    step : float
+        Initial step multiplier.
+    adapt : str
+        How the step follows progress: "elite" (default) multiplies it by
+        ``1/factor`` after a generation whose best child beat the elite, by
+        ``factor`` otherwise (a 1/2 success rule on the elite); "one_fifth"
+        is Rechenberg's rule on the fraction of children that beat their
+        better parent; "decay" is the fixed schedule ``step * decay**generation``
+        times the bound width (no feedback; the plain GA that stalls).
+    spread_weight : float
+        1 scales the Gaussian sigma by the population spread per gene, 0 by
+        the bound width.
     """
 
     population: int = 30
@@ -121,12 +133,18 @@ class GAOptions:
 class GAResult:
     """Outcome of :func:`evolve`.
 
-    best : (genes,) best individual; fitness : its fitness.
-    history : dict of per-generation arrays (generation 0 = initial
-        population): "best", "mean", "step", "seconds", and "monitor" when a
-        monitor callable was given.
-    generations, evaluations, seconds, stop_reason ("generations",
-    "max_seconds", "target", "converged").
+    Attributes
+    ----------
+    best : (genes,) array
+        Best individual.
+    fitness : float
+        Its fitness.
+    history : dict of per-generation arrays
+        Generation 0 is the initial population: "best", "mean", "step",
+        "seconds", and "monitor" when a monitor callable was given.
+    generations, evaluations, seconds, stop_reason
+        Counts, wall time and why it stopped ("generations", "max_seconds",
+        "target", "converged").
     """
 
     best: np.ndarray

@@ -221,6 +221,31 @@ def sample_data(robot, n_samples: int, rng=None) -> PlanarData:
     return PlanarData(robot, q, robot.ideal(q), robot.measured(q))
 
 
+def correction_baselines(train: PlanarData, test: PlanarData) -> dict:
+    """Test MSE (mm^2 per coordinate) of the two corrections that need no network.
+
+    ``"uncorrected"`` predicts the ideal position; ``"constant"`` adds the mean
+    training error (measured minus ideal) to it -- what a network that learned
+    only an offset would achieve. Both are scored against ``test.measured``.
+
+    Examples
+    --------
+    >>> robot = LinearPlanarRobot(offsets=[[1.0, 2.0]])
+    >>> b = correction_baselines(sample_data(robot, 20, rng=0), sample_data(robot, 10, rng=1))
+    >>> round(b["uncorrected"], 9), round(b["constant"], 9)
+    (2.5, 0.0)
+    """
+    for name, d in (("train", train), ("test", test)):
+        if not isinstance(d, PlanarData):
+            raise ValueError(f"{name}: expected PlanarData, got {type(d).__name__}")
+    if train.ideal.shape[1:] != test.ideal.shape[1:]:
+        raise ValueError(f"test: expected points of shape {train.ideal.shape[1:]}, "
+                         f"got {test.ideal.shape[1:]}")
+    offset = train.error.mean(axis=0)
+    return {"uncorrected": float(np.mean((test.ideal - test.measured) ** 2)),
+            "constant": float(np.mean((test.ideal + offset - test.measured) ** 2))}
+
+
 def random_linear_robot(n_links: int, rng=None, *, error_scale: float = 1.0,
                         stroke=(0.0, 200.0)) -> LinearPlanarRobot:
     """Linear robot whose link errors ``(dx_i, dy_i)`` are normal with std ``error_scale`` mm.

@@ -155,3 +155,29 @@ def test_bad_input_names_argument(call, name):
 def test_nan_rows_reported():
     with pytest.raises(ValueError, match=r"rows \[1\]"):
         P.articulated_ideal_position([[0.0, 0.0], [np.nan, 0.0]], [1.0, 1.0])
+
+
+# ------------------------------------------------------------------ correction baselines
+
+def test_correction_baselines_linear_offset_is_exact():
+    robot = P.LinearPlanarRobot(offsets=[[1.0, -2.0], [0.5, 0.25]])
+    b = P.correction_baselines(P.sample_data(robot, 50, rng=0), P.sample_data(robot, 40, rng=1))
+    # the summed offset is (1.5, -1.75): per-coordinate MSE (1.5^2 + 1.75^2) / 2
+    assert b["uncorrected"] == pytest.approx((1.5 ** 2 + 1.75 ** 2) / 2, rel=1e-12)
+    assert b["constant"] < 1e-24
+
+
+def test_correction_baselines_articulated_constant_helps_but_not_fully():
+    robot = P.random_articulated_robot(3, rng=4, length=200.0, angle_error=np.deg2rad(0.2))
+    train, test = P.sample_data(robot, 2000, rng=5), P.sample_data(robot, 2000, rng=6)
+    b = P.correction_baselines(train, test)
+    # the constant removes the mean error: what is left is the error's spread about its mean
+    spread = float(np.mean(test.error.var(axis=0)))
+    assert b["constant"] == pytest.approx(spread, rel=0.05)
+    assert 0 < b["constant"] < b["uncorrected"]
+
+
+def test_correction_baselines_bad_input():
+    data = P.linear_data(1, 5, rng=0)
+    with pytest.raises(ValueError, match="PlanarData"):
+        P.correction_baselines(data, data.ideal)

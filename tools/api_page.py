@@ -23,7 +23,7 @@ ORDER = [
     ("Kinematics and poses", ["kinematics", "poses", "ur", "planar", "planar_equations"]),
     ("Your own robot: robot files and URDF", ["robot_file", "urdf"]),
     ("Data sets and measurements", ["dataset", "data_ipa", "io", "nongeometric"]),
-    ("Identifiability", ["identify"]),
+    ("Identifiability and pose selection", ["identify", "pose_selection"]),
     ("Genetic algorithm", ["ga", "ga_operators"]),
     ("Networks", ["nn", "nn_batch", "nn_batch_model", "nn_search", "sequence", "uncertainty"]),
     ("Calibration", ["calibration", "calibration_methods", "calibration_nn", "joint_maps",

@@ -92,6 +92,14 @@ class CalibrationResult:
     parameters: tuple = ()
     info: dict = field(default_factory=dict, repr=False)
 
+    def report(self, q, measured):
+        """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
+        (N, 3) mm positions (or (N, 4, 4) poses): :func:`robocal.accuracy_report`
+        of ``predict(q)`` (mean, RMS, p90, max, per-axis, ISO 9283 style)."""
+        from .report import accuracy_report
+        m = np.asarray(measured, dtype=float)
+        return accuracy_report(self.predict(q), m[:, :3, 3] if m.ndim == 3 else m)
+
     def predict(self, q) -> np.ndarray:
         """Calibrated flange positions: q (..., n) rad -> (..., 3) mm."""
         return self.robot.fk(q)[..., :3, 3]

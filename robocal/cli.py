@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .frames import FRAME_PARAMETERS
+from .report import accuracy_report
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 PROG = "robocal"
@@ -64,9 +65,8 @@ def distance_stats(predicted, measured) -> dict:
     >>> distance_stats(np.zeros((2, 3)), [[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])["rms"]
     3.5355339059327378
     """
-    d = np.linalg.norm(np.asarray(predicted, float) - np.asarray(measured, float), axis=-1)
-    return {"n": int(d.size), "rms": float(np.sqrt(np.mean(d * d))), "mean": float(d.mean()),
-            "p90": float(np.percentile(d, 90)), "max": float(d.max())}
+    r = accuracy_report(predicted, measured)
+    return {"n": r.n, "rms": r.rms, "mean": r.mean, "p90": r.p90, "max": r.max}
 
 
 def lm_uncertainties(result, q, measured) -> dict:

@@ -27,7 +27,7 @@ ORDER = [
     ("Genetic algorithm", ["ga", "ga_operators"]),
     ("Networks", ["nn", "nn_batch", "nn_batch_model", "nn_search", "sequence", "uncertainty"]),
     ("Calibration", ["calibration", "calibration_methods", "calibration_nn", "joint_maps",
-                     "calibration_hybrid", "frames", "compensation"]),
+                     "calibration_hybrid", "frames", "compensation", "report"]),
     ("The paper's numbers", ["paper"]),
     ("Notebook widgets", ["widgets"]),
     ("Benchmarks", ["bench", "bench_peers"]),

@@ -1,0 +1,112 @@
+"""Accuracy reports a user can hand on: distance statistics of predicted against measured positions.
+
+:func:`accuracy_report` summarises position errors ``e_j = predicted_j -
+measured_j`` (mm) over N poses: the distance statistics (mean, RMS, 90th
+percentile, maximum), the per-axis bias and spread, and two figures in the
+style of ISO 9283. ISO 9283 defines positioning accuracy AP as the distance
+from the barycentre of repeated attained positions of *one* pose to its
+command, and repeatability RP as ``l_mean + 3 S_l`` of the distances ``l`` from
+that barycentre; over N *distinct* poses this report applies the same formulas
+to the error vectors: ``ap`` is ``|mean(e)|`` (the systematic offset left) and
+``rp`` is ``mean(l) + 3 std(l)`` with ``l_j = |e_j - mean(e)|`` (the scatter
+around it). Every calibration result has ``result.report(q, measured)``.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .kinematics import as_real_array
+
+
+@dataclass(frozen=True)
+class AccuracyReport:
+    """Position-error statistics, mm (see the module docstring).
+
+    Attributes
+    ----------
+    n : int
+        Poses.
+    mean, rms, p90, max, std : float
+        Of the error distances ``|e_j|``: mean, root mean square, 90th
+        percentile, largest, standard deviation.
+    bias : tuple of 3 float
+        Mean error vector (x, y, z).
+    axis_std, axis_rms : tuple of 3 float
+        Per-axis standard deviation and root mean square of the errors.
+    ap, rp : float
+        ISO 9283 style accuracy ``|bias|`` and repeatability-like scatter
+        ``mean(l) + 3 std(l)``, ``l_j = |e_j - bias|``.
+    mse_mm2 : float
+        Mean squared distance (per pose), mm^2; ``mse_mm2 / 3`` is the per-axis MSE.
+    """
+
+    n: int
+    mean: float
+    rms: float
+    p90: float
+    max: float
+    std: float
+    bias: tuple
+    axis_std: tuple
+    axis_rms: tuple
+    ap: float
+    rp: float
+    mse_mm2: float
+
+    def as_dict(self) -> dict:
+        """The fields as a plain dict (JSON-ready)."""
+        return asdict(self)
+
+    def lines(self, label: str = "") -> list:
+        """A short human-readable report, one statistic a line."""
+        head = f"{label}: " if label else ""
+        return [f"{head}{self.n} poses; distance mean {self.mean:.4f}, RMS {self.rms:.4f}, "
+                f"p90 {self.p90:.4f}, max {self.max:.4f} mm",
+                "  bias (x, y, z) " + ", ".join(f"{b:+.4f}" for b in self.bias)
+                + f" mm; per-axis RMS " + ", ".join(f"{v:.4f}" for v in self.axis_rms) + " mm",
+                f"  ISO 9283 style: AP {self.ap:.4f} mm, RP {self.rp:.4f} mm"]
+
+
+def accuracy_report(predicted, measured) -> AccuracyReport:
+    """Statistics of ``predicted - measured`` positions, both (N, 3) mm.
+
+    Parameters
+    ----------
+    predicted, measured : (N, 3) array_like
+        Positions in mm (e.g. ``result.predict(q_test)`` and the test
+        measurements); N >= 1, finite, same shape.
+
+    Returns
+    -------
+    AccuracyReport
+
+    Examples
+    --------
+    >>> r = accuracy_report([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]], [[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])
+    >>> r.n, r.mean, r.rms, r.max, r.bias
+    (2, 2.5, 3.5355339059327378, 5.0, (-1.5, -2.0, 0.0))
+    """
+    p = as_real_array(predicted, "predicted", "positions (N, 3) mm")
+    m = as_real_array(measured, "measured", "positions (N, 3) mm")
+    for name, a in (("predicted", p), ("measured", m)):
+        if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0:
+            raise ValueError(f"{name}: expected positions of shape (N, 3) mm with N >= 1, "
+                             f"got {a.shape}")
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            raise ValueError(f"{name}: NaN/inf in rows {np.flatnonzero(bad)[:10].tolist()}")
+    if p.shape != m.shape:
+        raise ValueError(f"measured: expected the shape of predicted {p.shape}, got {m.shape}")
+    e = p - m
+    d = np.linalg.norm(e, axis=1)
+    bias = e.mean(axis=0)
+    spread = np.linalg.norm(e - bias, axis=1)
+    return AccuracyReport(
+        n=int(len(d)), mean=float(d.mean()), rms=float(np.sqrt(np.mean(d * d))),
+        p90=float(np.percentile(d, 90)), max=float(d.max()), std=float(d.std()),
+        bias=tuple(float(v) for v in bias), axis_std=tuple(float(v) for v in e.std(axis=0)),
+        axis_rms=tuple(float(v) for v in np.sqrt(np.mean(e * e, axis=0))),
+        ap=float(np.linalg.norm(bias)), rp=float(spread.mean() + 3 * spread.std()),
+        mse_mm2=float(np.mean(d * d)))

@@ -21,17 +21,20 @@ from .kinematics import (MDH_COLUMNS, SerialRobot, check_joints, check_limits, d
                          skeleton_points, unflatten_errors, within_limits)
 from .poses import pose_to_xyzrpy, rotation_to_rpy, rpy_to_rotation, xyzrpy_to_pose
 # --- virtual robot and data sets ---
-from .dataset import (PAPER_ERROR_RANGE, PAPER_SPLIT, TRACKER_NOISE_MM, Dataset, make_dataset,
-                      make_train_test, measure, random_errors, sample_joints, train_test_split)
+from .dataset import (MSE_READINGS, PAPER_ERROR_RANGE, PAPER_SPLIT, TRACKER_NOISE_MM, Dataset,
+                      error_measure, make_dataset, make_scaled_dataset, make_train_test, measure,
+                      random_errors, sample_joints, train_test_split)
 # --- identifiability ---
 from .identify import Identifiability, identifiability, position_jacobian
+from .pose_selection import observability, select_poses
 # --- genetic algorithm ---
-from .ga import (GAOptions, GAResult, cx_blend, cx_line, cx_sbx, evolve, init_uniform, mapped,
-                 mut_correlated, mut_gaussian, one_fifth_rule, repair_reflect, sel_best,
-                 sel_tournament)
+from .ga import (PAPER_GA_DEFAULTS, GAOptions, GAResult, cx_blend, cx_line, cx_sbx, cx_uniform,
+                 evolve, evolve_paper, init_uniform, mapped, mut_correlated, mut_gaussian,
+                 one_fifth_rule, repair_reflect, sel_best, sel_tournament, sel_truncation)
 # --- calibration ---
 from .calibration import METHODS as CALIBRATION_METHODS
 from .calibration import CalibrationResult, calibrate, position_errors
+from .report import AccuracyReport, accuracy_report
 # --- non-parametric calibration ---
 from .calibration_nn import (NN_CONFIG, NN_DEFAULTS, NNCalibrationResult, calibrate_nn, fit_nn,
                              nn_features, paper_split, position_joints)
@@ -41,7 +44,10 @@ from .data_ipa import IPAData, load_ipa
 from .data_ipa import data_available as ipa_data_available
 from .frames import FrameFit, apply_frames, estimate_frames, fit_frames, kabsch, probe_positions
 from .io import Measurements, load_result, read_measurements, save_result, write_measurements
-from .ur import standard_dh_fk, ur10
+from .ur import standard_dh_fk, standard_to_mdh, ur10
+# --- your own robot: robot files and URDF ---
+from .robot_file import check_rigid, load_robot, read_robot_file, robot_from_table
+from .urdf import from_urdf, to_urdf
 # --- network search ---
 from .nn_batch import BatchedNetworks, batch_key, train_batched, train_sequential
 from .nn_search import (SearchResult, SearchSpace, config_seed, search_networks,
@@ -52,10 +58,11 @@ from .joint_maps import (JointMap, fit_joint_map, joint_error, joint_map_design,
 from .calibration_hybrid import (HYBRID_CONFIG, HybridCalibrationResult, fit_hybrid,
                                  reregister_base)
 # --- beyond the paper ---
-from .nongeometric import (GRAVITY, KR6_MASSES, Trajectories, backlash_offsets,
+from .nongeometric import (GRAVITY, KR6_MASSES, Trajectories, backlash_offsets, backlash_play,
                            compliance_offsets, effective_joints, gravity_torques,
                            make_compliant_dataset, make_trajectories, motion_signs, random_walk)
-from .sequence import SequenceModel, direction_features, fit_sequence, sequence_windows
+from .sequence import (SequenceModel, commanded_directions, direction_features, fit_sequence,
+                       sequence_windows)
 from .uncertainty import GaussianProcess, coverage, ensemble_spread, fit_gp, rbf_kernel
 
 # --- performance against peers (appendix) ---

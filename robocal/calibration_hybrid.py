@@ -31,10 +31,10 @@ from .frames import apply_frames, kabsch
 from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .kinematics import SerialRobot, check_joints, check_positions
 
-#: Network of the hybrid method unless ``config`` or config fields are given.
-#: (three tanh layers of 64, 300 epochs, slow decay; without joint maps: 0.27 mm
-#: held-out on the UR10's series C against 0.30 mm for two layers of 64 and 200
-#: epochs; after the joint maps it takes 0.120 to 0.112 mm, chapter 7).
+#: Network of the hybrid method unless ``config`` or config fields are given:
+#: three tanh layers of 64, Adam with a slow decay, at most 300 epochs, stopped
+#: on the plateau of a holdout carved from the training poses (chapter 7
+#: measures it on the UR10).
 HYBRID_CONFIG = NetworkConfig(hidden=(64, 64, 64), epochs=300, learning_rate=3e-3,
                               decay_steps=5000)
 LM_OPTIONS = ("max_nfev", "tol", "refine")

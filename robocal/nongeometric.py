@@ -3,11 +3,15 @@
 Two effects that no MDH table can describe are added on top of the true
 (geometric) robot of :mod:`robocal.dataset`:
 
-* **backlash** -- each joint lags by half its backlash ``b_i`` behind the
-  direction it last moved in: the joint the robot really reaches is
-  ``q_i + s_i b_i / 2`` with ``s_i`` the sign of the last non-zero command
-  step of joint ``i`` (:func:`motion_signs`). The error therefore depends on
-  the *history* of the commands, not on the pose alone;
+* **backlash** -- the load side of each joint trails its motor inside a gap
+  of width ``b_i`` (a play operator, :func:`backlash_play`): after a motion
+  longer than the gap the joint the robot really reaches is
+  ``q_i - s_i b_i / 2``, ``s_i`` the sign of that motion; after a reversal
+  shorter than the gap it sits part-way across. This offset is the simulated
+  *hidden state* (``Trajectories.state``); a controller knows only its own
+  commands, for example the sign of each joint's last commanded motion
+  (:func:`robocal.commanded_directions`). The error therefore depends on the
+  *history* of the commands, not on the pose alone;
 * **compliance** -- joints yield under the gravity torque of a point-mass arm
   (:func:`gravity_torques`): ``delta theta_j = c_j tau_j(q)``
   (:func:`compliance_offsets`), a smooth but non-geometric function of ``q``.
@@ -75,12 +79,71 @@ def motion_signs(q, initial=0.0) -> np.ndarray:
 
 
 def backlash_offsets(signs, backlash) -> np.ndarray:
-    """Joint offsets ``s_i b_i / 2`` (..., n) rad from signs (..., n) and backlash (n,) rad."""
+    """Joint offsets ``-s_i b_i / 2`` (..., n) rad once the gap is crossed.
+
+    ``signs`` (..., n) are motion signs (-1/0/+1), ``backlash`` (n,) the gap
+    widths, rad: a joint moving up trails its motor by half the gap. This is
+    :func:`backlash_play`'s state after any motion longer than the gap.
+
+    >>> backlash_offsets(np.array([1.0, -1.0, 0.0]), [0.002, 0.002, 0.002]).tolist()
+    [-0.001, 0.001, 0.0]
+    """
     signs = np.asarray(signs, dtype=float)
-    b = _vector("backlash", backlash, signs.shape[-1], "rad")
+    b = _backlash(backlash, signs.shape[-1])
+    return -signs * b / 2.0 + 0.0   # + 0.0: no negative zeros
+
+
+def _backlash(backlash, n: int) -> np.ndarray:
+    b = _vector("backlash", backlash, n, "rad")
     if (b < 0).any():
         raise ValueError(f"backlash: expected non-negative widths in rad, got {b.tolist()}")
-    return signs * b / 2.0
+    return b
+
+
+def backlash_play(q, backlash, initial=1.0) -> np.ndarray:
+    """Backlash state along command sequences: a play (dead-band) operator.
+
+    The load side of joint ``i`` sits anywhere in a gap of width ``b_i``
+    around its motor; the motor drags it only once it reaches the gap's
+    edge. The offset of the joint the robot reaches from the command is
+
+    ``o_0 = -initial * b / 2``,  ``o_t = clip(o_{t-1} - (q_t - q_{t-1}), -b/2, b/2)``,
+
+    so a motion longer than the gap leaves ``-sign(motion) * b / 2``
+    (:func:`backlash_offsets`) and a shorter reversal leaves it part-way.
+
+    Parameters
+    ----------
+    q : (..., T, n) array
+        Joint commands in time order, rad.
+    backlash : (n,) array
+        Gap widths ``b``, rad (>= 0).
+    initial : float or (n,) array
+        Direction of the motion that brought the joint to ``q[0]`` (-1, 0 or
+        +1; default +1: approached from below). Hidden from a controller that
+        only logs the commands from ``q[0]`` on.
+
+    Returns
+    -------
+    (..., T, n) array, rad: the offsets ``q_reached - q``.
+
+    >>> q = np.array([[0.0], [0.01], [0.009], [0.0]])
+    >>> (backlash_play(q, [0.004]) * 1e3).round(3)[:, 0].tolist()
+    [-2.0, -2.0, -1.0, 2.0]
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim < 2 or not np.isfinite(q).all():
+        raise ValueError(f"q: expected finite joint commands (..., T, n) rad, got shape {q.shape}")
+    b = _backlash(backlash, q.shape[-1])
+    init = np.broadcast_to(np.asarray(initial, dtype=float), q.shape[-1:])
+    if not np.isin(init, (-1.0, 0.0, 1.0)).all():
+        raise ValueError(f"initial: expected signs -1, 0 or +1, got {initial!r}")
+    step = np.diff(q, axis=-2)
+    out = np.empty_like(q)
+    out[..., 0, :] = -init * b / 2.0
+    for t in range(1, q.shape[-2]):
+        out[..., t, :] = np.clip(out[..., t - 1, :] - step[..., t - 1, :], -b / 2.0, b / 2.0)
+    return out
 
 
 def gravity_torques(robot: SerialRobot, q, masses=KR6_MASSES) -> np.ndarray:
@@ -130,21 +193,23 @@ def compliance_offsets(robot: SerialRobot, q, compliance, masses=KR6_MASSES) -> 
     return robot.joint_sign * c * gravity_torques(robot, q, masses)
 
 
-def effective_joints(robot: SerialRobot, q, signs=None, backlash=None, compliance=None,
+def effective_joints(robot: SerialRobot, q, offsets=None, compliance=None,
                      masses=KR6_MASSES) -> np.ndarray:
     """Joints the robot really reaches: commands + backlash + compliance, (..., n) rad.
 
-    ``signs`` (..., n) are the last-motion signs (:func:`motion_signs`),
-    needed when ``backlash`` is given. Compliance is evaluated at the commands.
-    With neither effect the commands are returned unchanged.
+    ``offsets`` (..., n) rad are the backlash offsets (:func:`backlash_play`,
+    or :func:`backlash_offsets` of motion signs); ``compliance`` (n,)
+    rad/(N m) adds the gravity deflection, evaluated at the commands. With
+    neither effect the commands are returned unchanged.
     """
     q = check_joints(q, robot.n_joints)
     out = q.copy()
-    if backlash is not None:
-        if signs is None or np.shape(signs) != q.shape:
-            raise ValueError(f"signs: expected last-motion signs of shape {q.shape}, got "
-                             f"{None if signs is None else np.shape(signs)}")
-        out = out + backlash_offsets(signs, backlash)
+    if offsets is not None:
+        offsets = np.asarray(offsets, dtype=float)
+        if offsets.shape != q.shape or not np.isfinite(offsets).all():
+            raise ValueError(f"offsets: expected finite backlash offsets of shape {q.shape} rad, "
+                             f"got {offsets.shape}")
+        out = out + offsets
     if compliance is not None:
         out = out + compliance_offsets(robot, q, compliance, masses)
     return out
@@ -187,13 +252,16 @@ class Trajectories:
     Attributes
     ----------
     q : (M, T, n) commanded joints, rad
-    signs : (M, T, n) last-motion signs (:func:`motion_signs`)
+    state : (M, T, n) simulated backlash offsets ``q_reached - q``, rad
+        (:func:`backlash_play`): the hidden truth of the simulation, not
+        something a controller can read (use
+        :func:`robocal.commanded_directions` of ``q`` for what it knows)
     ideal : (M, T, 3) nominal flange positions, mm
     measured : (M, T, 3) measured flange positions (true robot, backlash, noise), mm
     """
 
     q: np.ndarray
-    signs: np.ndarray
+    state: np.ndarray
     ideal: np.ndarray
     measured: np.ndarray
 
@@ -204,7 +272,7 @@ class Trajectories:
 
     def subset(self, index) -> "Trajectories":
         """Trajectories ``index`` (ints or a boolean mask over M)."""
-        return Trajectories(self.q[index], self.signs[index], self.ideal[index],
+        return Trajectories(self.q[index], self.state[index], self.ideal[index],
                             self.measured[index])
 
 
@@ -213,9 +281,11 @@ def make_trajectories(nominal: SerialRobot, true: SerialRobot, n_traj: int, n_st
                       initial=1.0, **walk) -> Trajectories:
     """Random-walk trajectories measured on a true robot with backlash (n,) rad.
 
-    ``initial`` is the backlash state before the first command (default +1:
-    the robot approached its start pose from below); ``**walk`` goes to
-    :func:`random_walk` (``step``, ``p_move``, ``box``).
+    The backlash follows :func:`backlash_play`; ``initial`` is the direction
+    of the motion before the first command (default +1: the robot approached
+    its start pose from below); ``**walk`` goes to :func:`random_walk`
+    (``step``, ``p_move``, ``box``). ``rng`` draws the walks, then the
+    tracker noise.
 
     >>> from robocal import kr6r900
     >>> r = kr6r900()
@@ -224,9 +294,9 @@ def make_trajectories(nominal: SerialRobot, true: SerialRobot, n_traj: int, n_st
     """
     rng = np.random.default_rng(rng)
     q = random_walk(nominal, n_traj, n_steps, rng, **walk)
-    signs = motion_signs(q, initial)
-    q_eff = effective_joints(true, q, signs, backlash, compliance)
-    return Trajectories(q, signs, nominal.fk(q)[..., :3, 3],
+    state = backlash_play(q, backlash, initial)
+    q_eff = effective_joints(true, q, state, compliance)
+    return Trajectories(q, state, nominal.fk(q)[..., :3, 3],
                         measure(true, q_eff, rng, noise)[..., :3, 3])
 
 

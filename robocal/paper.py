@@ -69,6 +69,19 @@ NETWORK_SEARCH_MINUTES = 166
 #: Sect. 3, Fig. 7 text: a random network "reached the desired accuracy for the
 #: dataset in the small volume because of the largest density of the data".
 FIG7_CLAIM = "reached the desired accuracy for the dataset in the small volume"
+#: Sect. 4, the first proposal: "By using recurrent networks such as the LSTM (Long
+#: Short-Term Memory), which process entire sequences of data, it might be possible to
+#: address this issue" (errors that depend on the former movement of the robot).
+LSTM_PROPOSAL = "it might be possible to address this issue"
+#: Sect. 4, the second proposal: "The use of Bayesian Neural Networks might also produce
+#: better approximations on smaller datasets".
+BAYESIAN_PROPOSAL = "might also produce better approximations on smaller datasets"
+#: Sect. 1: non-geometric errors (compliance, backlash, thermal effects) are hard to
+#: model parametrically, "but they can be corrected with non-parametric calibration".
+NONGEOMETRIC_CLAIM = "they can be corrected with non-parametric calibration"
+#: Sect. 4: "The comparison of the non-parametric and the parametric optimization was
+#: made on a simulated dataset" -- while Sect. 2's 366 poses are tracker measurements.
+COMPARISON_DATA = "made on a simulated dataset"
 
 #: The readings of the paper's "MSE [mm]" that chapter 3 tests.
 MSE_UNIT_READINGS = ("per-axis mm^2", "per-pose mm^2", "RMS mm")

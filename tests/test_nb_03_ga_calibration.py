@@ -148,11 +148,13 @@ def test_stop_reasons_are_published(glued):
 
 @pytest.mark.notebook
 def test_summary_keys_present(glued):
-    # keys that book/09_summary.md reads
-    for key in ["ga_before_mse_axis", "ga_before_rms", "ga_below_paper_100", "ga_below_paper_1000",
-                "ga_draw_p10_mse_axis_10", "ga_draw_p90_mse_axis_10", "ga_generations_10",
-                "ga_lm_train_rms_10", "ga_mse_axis_10", "ga_mse_axis_100", "ga_mse_axis_1000",
-                "ga_plain_decay_rms", "ga_ratio_rms_10", "ga_seconds_10", "ga_seconds_100",
-                "ga_seconds_1000", "ga_time_to_paper_100", "ga_time_to_paper_1000",
-                "ga_unit_reading", "lm_mse_axis_100", "lm_mse_axis_1000"]:
-        assert key in glued
+    """Every chapter-3 key that the summary (book/09_summary.ipynb) reads is glued here."""
+    import re
+
+    import nbformat
+    from nbtools import BOOK
+    nb = nbformat.read(BOOK / "09_summary.ipynb", as_version=4)
+    text = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+    keys = set(re.findall(r"03_ga_calibration\.ipynb::([A-Za-z0-9_]+)", text))
+    assert len(keys) >= 5
+    assert sorted(keys - set(glued)) == []

@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import (backlash_offsets, compliance_offsets, effective_joints, gravity_torques,
-                     make_compliant_dataset, make_trajectories, motion_signs, random_walk)
+from robocal import (backlash_offsets, backlash_play, compliance_offsets, effective_joints,
+                     gravity_torques, make_compliant_dataset, make_trajectories, motion_signs,
+                     random_walk)
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=3))
@@ -19,7 +20,27 @@ def test_motion_signs_hand_made_trajectory():
     s = motion_signs(q, initial=[-1, 1])
     assert s[:, 1].tolist() == [1, 1, 1, 1, 1] and s[0, 0] == -1
     b = backlash_offsets(s, [0.002, 0.004])
-    assert b[3].tolist() == pytest.approx([-0.001, 0.002])
+    assert b[3].tolist() == pytest.approx([0.001, -0.002])     # trails the motion
+
+
+def test_backlash_play_hand_made_trajectory():
+    # one joint, gap 4 mrad: up 10, back 1 (part-way across the gap), back 9 (crossed), stand
+    q = np.array([[0.0], [0.010], [0.009], [0.0], [0.0]])
+    o = backlash_play(q, [0.004], initial=1.0)[:, 0] * 1e3
+    assert o.tolist() == pytest.approx([-2.0, -2.0, -1.0, 2.0, 2.0])
+    assert backlash_play(q, [0.004], initial=-1.0)[0, 0] == pytest.approx(0.002)
+    assert backlash_play(q, [0.004], initial=0.0)[0, 0] == 0.0
+
+
+def test_backlash_play_equals_the_sign_model_once_the_gap_is_crossed():
+    # where the joint sits at the gap's edge, it trails its last motion by b / 2
+    q = random_walk(ROBOT, 4, 40, rng=3, step=0.05)
+    b = np.full(6, 2e-3)
+    o = backlash_play(q, b, initial=1.0)
+    assert (np.abs(o) <= b / 2 + 1e-15).all()                  # never outside the gap
+    edge = np.isclose(np.abs(o), b / 2)
+    assert 0.85 < edge.mean() < 1.0                            # some short reversals sit inside
+    assert np.allclose(o[edge], backlash_offsets(motion_signs(q, 1.0), b)[edge])
 
 
 def test_motion_signs_batched_matches_loop():
@@ -40,12 +61,14 @@ def test_zero_effects_give_the_geometric_robot_exactly():
     assert np.array_equal(effective_joints(ROBOT, q), q)
 
 
-def test_backlash_moves_the_joints_by_half_the_width():
+def test_backlash_moves_the_joints_by_the_play_state():
     b = np.array([1, 2, 3, 4, 5, 0]) * 1e-3
     tr = make_trajectories(ROBOT, TRUE, 2, 15, b, rng=2, noise=0.0)
-    q_eff = tr.q + tr.signs * b / 2
+    assert np.array_equal(tr.state, backlash_play(tr.q, b, 1.0))
+    q_eff = tr.q + tr.state
     assert np.allclose(tr.measured, TRUE.fk(q_eff)[..., :3, 3], atol=1e-9)
-    assert (tr.signs[:, 0] == 1).all()          # default initial state +1
+    assert np.allclose(tr.state[:, 0], -b / 2)          # default: approached from below
+    assert np.abs(tr.measured - TRUE.fk(tr.q)[..., :3, 3]).max() > 0.1   # mm: it matters
 
 
 def test_gravity_torque_is_minus_the_potential_gradient():
@@ -85,12 +108,15 @@ def test_random_walk_stays_in_the_box_and_repeats():
 
 @pytest.mark.parametrize("call, name", [
     (lambda: backlash_offsets(np.ones((2, 6)), -np.ones(6)), "backlash"),
+    (lambda: backlash_play(np.zeros((3, 6)), -np.ones(6)), "backlash"),
+    (lambda: backlash_play(np.zeros(6), np.ones(6)), "q"),
+    (lambda: backlash_play(np.zeros((3, 6)), np.ones(6), initial=2.0), "initial"),
+    (lambda: effective_joints(ROBOT, np.zeros((2, 6)), offsets=np.ones((3, 6))), "offsets"),
     (lambda: backlash_offsets(np.ones((2, 6)), np.ones(5)), "backlash"),
     (lambda: compliance_offsets(ROBOT, np.zeros(6), np.ones(3)), "compliance"),
     (lambda: gravity_torques(ROBOT, np.zeros(6), masses=np.ones(6)), "masses"),
     (lambda: motion_signs(np.zeros(6)), "q"),
     (lambda: motion_signs(np.zeros((3, 2)), initial=0.5), "initial"),
-    (lambda: effective_joints(ROBOT, np.zeros((2, 6)), backlash=np.ones(6)), "signs"),
     (lambda: random_walk(ROBOT, 0, 5), "n_traj"),
     (lambda: random_walk(ROBOT, 2, 5, p_move=0.0), "p_move"),
     (lambda: random_walk(ROBOT, 2, 5, step=-1.0), "step"),

@@ -2,7 +2,9 @@
 import numpy as np
 import pytest
 
-from robocal import direction_features, fit_sequence, motion_signs, sequence_windows
+import robocal
+from robocal import (commanded_directions, direction_features, fit_sequence, motion_signs,
+                     sequence_windows)
 
 
 def test_direction_features_layout():
@@ -12,6 +14,22 @@ def test_direction_features_layout():
     assert f.shape == (2, 6)
     assert np.allclose(f[0], [0, 1, 1, 0, 1, -1])
     assert direction_features(q, s, joints=(1,)).shape == (2, 4)
+
+
+def test_commanded_directions_use_the_commands_only():
+    # joint 0 moves up then down; joint 1 never moves: unknown (0), whatever the simulation says
+    q = np.array([[0.0, 0.3], [0.1, 0.3], [0.1, 0.3], [0.05, 0.3]])
+    assert commanded_directions(q).tolist() == [[0, 0], [1, 0], [1, 0], [-1, 0]]
+    robot = robocal.kr6r900()
+    tr = robocal.make_trajectories(robot, robot, 3, 30, np.full(6, 2e-3), rng=0, initial=1.0)
+    d = commanded_directions(tr.q)
+    assert (d[:, 0] == 0).all()                  # the approach to the start is not in the log
+    moved = d != 0
+    # where the gap was crossed, the controller's direction explains the hidden state exactly
+    edge = np.isclose(np.abs(tr.state), 1e-3)
+    both = moved & edge
+    assert both.mean() > 0.7
+    assert np.allclose(tr.state[both], -d[both] * 1e-3)
 
 
 def test_sequence_windows_hold_the_last_k_commands():
@@ -34,12 +52,31 @@ def _toy(rng):
 
 def test_lstm_learns_a_direction_and_repeats():
     w, y = _toy(0)
-    m = fit_sequence(w, y, rng=1, hidden=16, epochs=15)
+    wv, yv = _toy(5)
+    m = fit_sequence(w, y, rng=1, hidden=16, epochs=15, holdout=0.0, windows_val=wv, y_val=yv)
     err = np.sqrt(np.mean((m.predict(w) - y) ** 2))
     assert err < 0.5                                   # vs 1.0 for predicting 0
-    assert m.history["train_mse"][-1] < m.history["train_mse"][0]
-    m2 = fit_sequence(w, y, rng=1, hidden=16, epochs=15)
-    assert np.array_equal(m.predict(w[:10]), m2.predict(w[:10]))
+    h = m.history
+    assert h["train_mse"][-1] < h["train_mse"][0] and h["val_mse"][-1] < h["val_mse"][0]
+    assert np.isnan(h["holdout_mse"]).all() and m.stop_reason == "no_holdout"
+    assert h["val_mse"][-1] == pytest.approx(np.mean((m.predict(wv) - yv) ** 2), rel=1e-5)
+    m2 = fit_sequence(w, y, rng=1, hidden=16, epochs=15, holdout=0.0)
+    assert np.array_equal(m.predict(w[:10]), m2.predict(w[:10]))   # val set only recorded
+
+
+def test_lstm_stops_on_the_holdout_plateau_and_keeps_the_best_weights():
+    w, y = _toy(1)
+    groups = np.repeat(np.arange(60), 25)               # 60 walks of 25 windows
+    m = fit_sequence(w, y, rng=2, hidden=8, epochs=400, patience=8, groups=groups)
+    h = m.history
+    assert m.converged and len(h["train_mse"]) < 400
+    assert len(h["train_mse"]) == m.best_epoch + 1 + 8
+    assert np.nanargmin(h["holdout_mse"]) == m.best_epoch
+    assert h["holdout_mse"][m.best_epoch] < 0.5 * h["holdout_mse"][0]
+    assert not np.isnan(h["holdout_mse"]).any() and np.isnan(h["val_mse"]).all()
+    # the held-out rows are whole walks: about 15 % of them
+    same = fit_sequence(w, y, rng=2, hidden=8, epochs=400, patience=8, groups=groups)
+    assert np.array_equal(m.predict(w[:10]), same.predict(w[:10]))
 
 
 @pytest.mark.parametrize("call, name", [
@@ -49,6 +86,11 @@ def test_lstm_learns_a_direction_and_repeats():
     (lambda: sequence_windows(np.zeros((5, 3)), 2), "q"),
     (lambda: fit_sequence(np.zeros((4, 3, 2)), np.zeros((5, 1))), "y"),
     (lambda: fit_sequence(np.full((4, 3, 2), np.nan), np.zeros((4, 1))), "windows"),
+    (lambda: fit_sequence(np.zeros((4, 3, 2)), np.zeros((4, 1)), holdout=0.6), "holdout"),
+    (lambda: fit_sequence(np.zeros((4, 3, 2)), np.zeros((4, 1)), patience=0), "patience"),
+    (lambda: fit_sequence(np.zeros((4, 3, 2)), np.zeros((4, 1)), groups=np.zeros(3)), "groups"),
+    (lambda: fit_sequence(np.zeros((4, 3, 2)), np.zeros((4, 1)), windows_val=np.zeros((2, 3, 2)),
+                          y_val=np.zeros((3, 1))), "y_val"),
 ])
 def test_bad_input_names_the_argument(call, name):
     with pytest.raises(ValueError, match=name):

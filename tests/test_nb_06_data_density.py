@@ -84,7 +84,9 @@ def test_the_verdict_follows_the_stated_rule(glued):
     assert glued["nb06_verdict_by_volume"] == expected
     small = glued["nb06_volumes"].index(glued["nb06_small_volume"])
     assert glued["nb06_verdict_small"] == expected[small]
-    assert glued["nb06_verdict_fig7"] == paper.verdict_claim(expected[small] == "holds", paper.FIG7_CLAIM)
+    rule = (f"median random network at least {factor:g}× below the uncorrected MSE at "
+            f"{glued['nb06_max_n']} poses in the smallest volume")
+    assert glued["nb06_verdict_fig7"] == paper.verdict_claim(expected[small] == "holds", rule)
     assert glued["nb06_claim"] == paper.FIG7_CLAIM
     assert glued["nb06_small_median_factor"] == pytest.approx(1 / glued["nb06_small_median_ratio"])
     reach = glued["nb06_fraction_reach"][small]
@@ -94,7 +96,8 @@ def test_the_verdict_follows_the_stated_rule(glued):
     assert glued["nb06_claim_factor_rms"] == pytest.approx(factor ** 2)
     assert all(r <= f for r, f in zip(glued["nb06_fraction_reach_rms"], glued["nb06_fraction_reach"]))
     rms_holds = glued["nb06_small_median_ratio"] <= 1 / glued["nb06_claim_factor_rms"]
-    assert glued["nb06_verdict_fig7_rms"] == paper.verdict_claim(rms_holds, paper.FIG7_CLAIM)
+    rule_rms = rule.replace(f"{factor:g}×", f"{glued['nb06_claim_factor_rms']:g}×")
+    assert glued["nb06_verdict_fig7_rms"] == paper.verdict_claim(rms_holds, rule_rms)
 
 
 @pytest.mark.notebook

@@ -411,6 +411,26 @@ def holdout_split(n_rows: int, fraction: float, rng=None) -> tuple[np.ndarray, n
     return np.sort(perm[n_hold:]), np.sort(perm[:n_hold])
 
 
+def training_draws(n_rows: int, config: NetworkConfig, rng=None):
+    """The random draws that start a training of ``n_rows`` rows, in their fixed order.
+
+    Returns ``(generator, fitted, held_out)``: the torch generator of the weights
+    and batch order (seeded by the first draw of ``np.random.default_rng(rng)``)
+    and the row indices that :func:`fit_network` fits and holds out for its
+    stopping rule (:func:`holdout_split`, the next draws). With an integer seed,
+    ``training_draws(n, config, seed)[1:]`` are exactly the rows a training with
+    ``rng=seed`` uses (a Generator passed as ``rng`` is advanced instead).
+
+    >>> fit, held = training_draws(20, NetworkConfig(holdout=0.25), rng=0)[1:]
+    >>> len(fit), len(held)
+    (15, 5)
+    """
+    draws = np.random.default_rng(rng)
+    gen = torch.Generator().manual_seed(int(draws.integers(2**63)))
+    fit, held = holdout_split(n_rows, config.holdout, draws)
+    return gen, fit, held
+
+
 def fit_network(x, y, config: NetworkConfig, rng=None, monitor=None):
     """The training loop behind :func:`train_network`, with a per-epoch callback.
 
@@ -422,9 +442,7 @@ def fit_network(x, y, config: NetworkConfig, rng=None, monitor=None):
     ``monitor`` results (one per epoch run).
     """
     dtype = DTYPES[config.dtype]
-    seeds = np.random.default_rng(rng)
-    gen = torch.Generator().manual_seed(int(seeds.integers(2**63)))
-    fit, held = holdout_split(len(x), config.holdout, seeds)
+    gen, fit, held = training_draws(len(x), config, rng)
     xn = Normalizer.fit(x, config.norm_range)
     yn = Normalizer.fit(y, config.norm_range)
     model = build_mlp(x.shape[1], y.shape[1], config, gen)

@@ -231,9 +231,9 @@ class _Trainer:
         # the member's draws, in train_network's order: torch seed, holdout rows, weights, batches
         gens, splits = [], []
         for x, c, s in zip(xs, configs, seeds):
-            draws = np.random.default_rng(s)
-            gens.append(torch.Generator().manual_seed(int(draws.integers(2**63))))
-            splits.append(N.holdout_split(len(x), c.holdout, draws))
+            gen, fit, held = N.training_draws(len(x), c, s)
+            gens.append(gen)
+            splits.append((fit, held))
         self.n_holdout = np.array([len(h) for _, h in splits])
         self.xn = tuple(N.Normalizer.fit(x, c.norm_range) for x, c in zip(xs, configs))
         self.yn = tuple(N.Normalizer.fit(y, c.norm_range) for y, c in zip(ys, configs))

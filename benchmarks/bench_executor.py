@@ -28,9 +28,9 @@ import argparse
 import os
 import time
 
+from bench_paper_search import problem  # the same search setting (benchmarks/ is on the path)
 
 import robocal
-from bench_paper_search import problem  # the same search setting (benchmarks/ is on the path)
 from robocal import paper
 
 

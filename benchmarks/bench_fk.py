@@ -8,9 +8,9 @@ poses/s for the batched form.  Against the peer packages (roboticstoolbox, pytor
 """
 import numpy as np
 
-from robocal import (fk_tables, fk_tables_positions, joint_angles, kr6r900, mdh_transform,
-                     random_errors, sample_joints)
+from robocal import kr6r900, random_errors, sample_joints
 from robocal.bench import best_rate
+from robocal.kinematics import fk_tables, fk_tables_positions, joint_angles, mdh_transform
 
 
 def loop_fk(robot, q):

@@ -3,7 +3,7 @@
 For 10, 100 and 1000 training poses (tracker noise 0.018 mm) the GA
 (population 30) and ``scipy.optimize.differential_evolution`` run on the
 same objective; each generation the best individual is scored on 1000
-noise-free test poses (the data of :func:`robocal.bench.race_problem`).
+noise-free test poses (the data of :func:`robocal.bench.peers.race_problem`).
 "Table 1 accuracy" is the paper's after-calibration MSE read as mm^2 per axis
 (5.06e-4, 2.04e-4, 1.34e-4), i.e. a test ``mse_axis`` at or below it.  Prints
 seconds and the speed-up against the paper's minutes (366, 134, 490).
@@ -13,7 +13,7 @@ Run: ``python benchmarks/bench_ga.py [max_seconds]``.
 import sys
 
 from robocal import calibrate
-from robocal.bench import PAPER_TABLE1, race_from, race_problem, race_target
+from robocal.bench.peers import PAPER_TABLE1, race_from, race_problem, race_target
 
 PAPER_MINUTES = {10: 366, 100: 134, 1000: 490}
 
@@ -26,8 +26,8 @@ def main(max_seconds=30.0):
         assert race_target(n) == 3 * PAPER_TABLE1[n]
         for method in ("ga", "de", "lm"):
             opts = {} if method == "lm" else dict(max_seconds=max_seconds, rng=0)
-            res = calibrate(p.robot, p.q, p.target, method=method, q_val=p.q_val,
-                            measured_val=p.target_val, **opts)
+            res = calibrate(p.robot, p.q, p.measured, method=method, q_val=p.q_val,
+                            measured_val=p.measured_val, **opts)
             t = race_from(method, res.history, race_target(n)).time_to_target
             shown = f"{t:8.2f}" if t is not None else "   never"
             ratio = f"{paper_min * 60 / t:9.0f}" if t else "        -"

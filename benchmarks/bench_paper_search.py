@@ -37,12 +37,12 @@ def problem(max_epochs, patience):
     datasets (fit, val, test), the search space and the initial network config."""
     robot = robocal.kr6r900()
     true = robot.with_errors(robocal.random_errors(robot, rng=2020))
-    data = robocal.make_dataset(robot, true, sum(robocal.PAPER_SPLIT), rng=7)
-    train, test = robocal.train_test_split(data, *robocal.PAPER_SPLIT, rng=7)
+    data = robocal.make_dataset(robot, true, sum(robocal.data.PAPER_SPLIT), rng=7)
+    train, test = robocal.train_test_split(data, *robocal.data.PAPER_SPLIT, rng=7)
     perm = np.random.default_rng(7).permutation(len(train))
     n_val = len(train) // 5
     fit, val = train.subset(perm[n_val:]), train.subset(perm[:n_val])
-    base = robocal.nn.PAPER_CONFIG.replace(patience=patience)
+    base = robocal.nn.mlp.PAPER_CONFIG.replace(patience=patience)
     space = robocal.SearchSpace(epochs=(min(100, max_epochs), max_epochs),
                                 batch_sizes=(32, 64, 128), base=base)
     return fit, val, test, space, base.replace(epochs=max_epochs)

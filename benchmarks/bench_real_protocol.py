@@ -94,7 +94,7 @@ def main(argv=None):
     ap.add_argument("--data", default=None, help="ipa-robot-accuracy folder")
     args = ap.parse_args(argv)
     if not robocal.ipa_data_available(args.data):
-        print("ipa-robot-accuracy data not found (see robocal.data_ipa); nothing to run")
+        print("ipa-robot-accuracy data not found (see robocal.data.ipa); nothing to run")
         return None
     robot = robocal.ur10()
     d = robocal.load_ipa(args.data, series="A")

@@ -32,8 +32,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 import robocal  # noqa: E402
-from robocal import calibration_pose as cp  # noqa: E402
-from robocal.calibration import _estimated_frames  # noqa: E402
+from robocal.calibration import geometric as cp  # noqa: E402
+from robocal.calibration.core import _estimated_frames  # noqa: E402
 
 N_TRAIN = 80
 

@@ -54,9 +54,9 @@ from pathlib import Path
 import numpy as np
 
 import robocal
-from robocal import data_ipa
-from robocal import io as rio
-from robocal.filecheck import FileFormatError
+from robocal import FileFormatError
+from robocal.calibration import persistence as rio
+from robocal.data import ipa as data_ipa
 
 # --------------------------------------------------------------------------- templates
 FAST = {"lm": {}, "frames": {}, "ga": dict(generations=2, population=6),
@@ -125,7 +125,7 @@ def read(kind: str, path: Path):
     if kind == "result":
         return robocal.load_result(path)
     if kind == "toml":
-        return robocal.read_robot_file(path)
+        return robocal.kinematics.read_robot_file(path)
     return robocal.from_urdf(path)
 
 

@@ -1,4 +1,5 @@
 """``python -m robocal``: the command line (:mod:`robocal.cli`)."""
+
 import sys
 
 from .cli import main

@@ -10,7 +10,7 @@
 
 ``ROBOT`` is ``kr6r900``, ``ur10``, a TOML robot file or a URDF
 (:func:`robocal.load_robot`); measurement files are robocal's CSV format
-(:mod:`robocal.io`). Reports go to stdout, progress to stderr (silenced
+(:mod:`robocal.calibration.persistence`). Reports go to stdout, progress to stderr (silenced
 with ``-q``). Nothing is ever overwritten. Exit status: 0 success, 2 usage
 or bad input (the message names the argument or the file and line), 1 a
 failure while computing or writing.
@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .frames import FRAME_PARAMETERS
-from .report import accuracy_report
+from .calibration.frames import FRAME_PARAMETERS
+from .calibration.report import accuracy_report
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 PROG = "robocal"
@@ -75,8 +75,8 @@ def lm_uncertainties(result, q, measured) -> dict:
     variance, ``s^2 (J^T J)^-1`` with ``s^2 = SSR / (3N - p)``; an estimate
     that assumes independent, equal-variance position noise.
     """
-    from .identify import position_jacobian
-    from .kinematics import error_names
+    from .kinematics.jacobians import position_jacobian
+    from .kinematics.serial import error_names
     free = np.flatnonzero(result.identifiability.free)
     J = position_jacobian(result.robot, q).reshape(3 * len(q), -1)[:, free]
     r = (result.predict(q) - measured).ravel()
@@ -90,8 +90,8 @@ def lm_uncertainties(result, q, measured) -> dict:
 
 def _parameters(result, q, measured) -> list:
     """Rows (name, value, std or None, unit) of what the result identified."""
-    from .calibration import CalibrationResult
-    from .kinematics import error_names
+    from .calibration.results import CalibrationResult
+    from .kinematics.serial import error_names
     rows = []
     result = getattr(result, "parametric", result)      # a hybrid's LM step
     if isinstance(result, CalibrationResult) and result.method != "frames":
@@ -138,10 +138,10 @@ def _report_lines(title, stats: dict, params: list, warns: list) -> list:
 
 def _predict_nominal(result, robot, estimated: bool):
     """Positions of the nominal model (in the estimated frames when ``estimated``)."""
-    from .calibration import CalibrationResult
-    from .calibration_hybrid import HybridCalibrationResult
-    from .frames import apply_frames
-    from .calibration_hybrid_cv import MappedCalibrationResult
+    from .calibration.frames import apply_frames
+    from .calibration.hybrid import HybridCalibrationResult
+    from .calibration.hybrid_cv import MappedCalibrationResult
+    from .calibration.results import CalibrationResult
     fit = (getattr(result, "info", {}) or {}).get("frames")
     if estimated and (isinstance(result, MappedCalibrationResult) or (
             isinstance(result, CalibrationResult) and result.method == "geometric")):
@@ -156,7 +156,7 @@ def _predict_nominal(result, robot, estimated: bool):
 
 
 def _read(path, unit, robot, name):
-    from .io import read_measurements
+    from .data.measurements import read_measurements
     m = read_measurements(path, unit)
     if m.q.shape[1] != robot.n_joints:
         raise UsageError(f"{name}: {path} has {m.q.shape[1]} joint columns, the robot "
@@ -177,8 +177,8 @@ def _split(n: int, holdout: float, seed: int):
 # --------------------------------------------------------------------------- commands
 def cmd_calibrate(args) -> int:
     from .calibration import calibrate
-    from .io import save_result
-    from .robot_file import load_robot
+    from .calibration.persistence import save_result
+    from .kinematics.robot_file import load_robot
     out = _out_path(args.out)
     robot = load_robot(args.robot)
     data = _read(args.measurements, args.unit, robot, "MEASUREMENTS")
@@ -221,7 +221,7 @@ def cmd_calibrate(args) -> int:
 
 
 def _load(path):
-    from .io import load_result, read_result_document
+    from .calibration.persistence import load_result, read_result_document
     path = Path(path)
     if not path.is_file():
         raise UsageError(f"RESULT: {path}: no such file")
@@ -289,9 +289,9 @@ def cmd_report(args) -> int:
 
 
 def cmd_compensate(args) -> int:
-    from .compensation import compensate
-    from .io import write_measurements
-    from .kinematics import within_limits
+    from .calibration.compensation import compensate
+    from .data.measurements import write_measurements
+    from .kinematics.serial import within_limits
     result, _ = _load(args.result)
     out = _out_path(args.out, ".csv")
     robot = result.robot
@@ -311,11 +311,11 @@ def cmd_compensate(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .dataset import sample_joints
-    from .io import atomic_write
-    from .kinematics import SerialRobot
-    from .robot_file import BUILT_IN, load_robot
-    from .urdf import from_urdf, to_urdf
+    from .data.simulation import sample_joints
+    from .filecheck import atomic_write
+    from .kinematics.robot_file import BUILT_IN, load_robot
+    from .kinematics.serial import SerialRobot
+    from .kinematics.urdf import from_urdf, to_urdf
     source = args.result
     if source in BUILT_IN or Path(source).suffix.lower() in (".toml", ".urdf"):
         robot = load_robot(source)
@@ -342,7 +342,7 @@ def cmd_export(args) -> int:
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``robocal`` command."""
-    from .calibration import METHODS
+    from .calibration.core import METHODS
     p = _Parser(prog=PROG, description="Robot calibration from measured flange positions "
                 "(millimetres, radians). Run 'robocal COMMAND --help' for each command.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

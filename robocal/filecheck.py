@@ -1,7 +1,7 @@
 """What every robocal file reader shares: one error type that names the file and the place.
 
 Every reader (:func:`robocal.read_measurements`, :func:`robocal.load_ipa`,
-:func:`robocal.load_result`, :func:`robocal.read_robot_file`,
+:func:`robocal.load_result`, :func:`robocal.kinematics.read_robot_file`,
 :func:`robocal.from_urdf`) refuses a damaged or foreign file with a
 :class:`FileFormatError`: a ``ValueError`` whose message starts with the file
 name, then the line (text files) or the field (result files), then what is
@@ -10,7 +10,10 @@ wrong and what was expected. Never a bare ``UnicodeDecodeError``,
 """
 from __future__ import annotations
 
+import os
 import re
+import secrets
+import stat
 from pathlib import Path
 
 
@@ -126,3 +129,78 @@ def parse_number(cell: str, decimal: str = ".") -> float | None:
     if not _NUMBER[decimal].fullmatch(s):
         return None
     return float(s.replace(",", ".") if decimal == "," else s)
+
+
+def atomic_write(path, text: str, overwrite=False) -> Path:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename.
+
+    Without ``overwrite`` an existing ``path`` raises ``FileExistsError`` (and
+    stays untouched); on any failure the temporary file is removed and the
+    old file (if any) is kept. The new file gets the usual mode (0666 less the
+    umask, e.g. 0644); a replaced file keeps its own mode.
+
+    Raises
+    ------
+    FileExistsError
+        ``path`` exists and ``overwrite`` is false.
+    IsADirectoryError
+        ``path`` is a folder.
+    FileNotFoundError, NotADirectoryError
+        The folder of ``path`` does not exist or is not a folder (named).
+    PermissionError
+        The folder cannot be written (named).
+    """
+    path = Path(path)
+    folder = path.parent
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a folder; give the name of a file to write")
+    if not folder.exists():
+        raise FileNotFoundError(f"{path}: the folder {folder} does not exist (create it first)")
+    if not folder.is_dir():
+        raise NotADirectoryError(f"{path}: {folder} is not a folder")
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path}: exists; pass overwrite=True to replace it")
+    fd, tmp = _temporary(path)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        if overwrite:
+            try:
+                os.chmod(tmp, stat.S_IMODE(os.stat(path).st_mode))   # keep the old mode
+            except FileNotFoundError:
+                pass
+            os.replace(tmp, path)
+        else:
+            _link_new(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def _temporary(path: Path):
+    """A new temporary file beside ``path``: (fd, name), mode 0666 less the umask."""
+    for _ in range(100):
+        tmp = path.parent / f".{path.name[:200]}.{secrets.token_hex(6)}.tmp"
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), str(tmp)
+        except FileExistsError:
+            continue
+        except PermissionError:
+            raise PermissionError(f"{path}: cannot write in the folder {path.parent} "
+                                  "(permission denied)") from None
+    raise FileExistsError(f"{path}: could not create a temporary file in {path.parent}")
+
+
+def _link_new(tmp, path):
+    """Move ``tmp`` to ``path`` only if ``path`` does not exist (atomic where links work)."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise FileExistsError(f"{path}: exists; pass overwrite=True to replace it") from None
+    except OSError:          # no hard links on this file system
+        if os.path.exists(path):
+            raise FileExistsError(f"{path}: exists; pass overwrite=True to replace it") from None
+        os.replace(tmp, path)

@@ -24,7 +24,7 @@ Starting a cluster on this machine and pointing the same call at a remote one::
     from dask.distributed import Client, LocalCluster
     client = Client(LocalCluster(n_workers=2, threads_per_worker=1))   # here
     # client = Client("tcp://host:8786")                  # a running cluster's scheduler
-    results = robocal.sweep(fn, seeds, executor=client)
+    results = robocal.parallel.sweep(fn, seeds, executor=client)
     client.close()
 
 (the workers of a remote cluster need the same ``robocal``, ``torch`` and

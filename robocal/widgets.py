@@ -28,6 +28,9 @@ import math
 
 from ._validate import check_int
 
+__all__ = ['figure_png', 'figure_widget']
+
+
 #: PNG text key: the smallest font size (points) of the figure's visible text.
 FONT_PT_KEY = "robocal:min-font-pt"
 #: PNG text key: the resolution (dots per inch) the figure was rendered at.

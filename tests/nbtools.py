@@ -11,8 +11,8 @@ tests to check are published with ``myst_nb.glue`` and read back here.
 from __future__ import annotations
 
 import ast
-import re
 import json
+import re
 from pathlib import Path
 
 import nbformat

@@ -29,13 +29,17 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import robocal
-from robocal import calibration_methods as cm
-from robocal._checks import RegistrationWarning
-from robocal._validate import (ArgumentTypeError, check_array, check_choice, check_float,
-                               check_int, check_rng, distinct_poses)
-from robocal.calibration import UndeterminedWarning
-from robocal.compensation import CompensationWarning
-from robocal.frames import UndeterminedFramesWarning
+from robocal import ArgumentTypeError, CompensationWarning, UndeterminedWarning
+from robocal._validate import (
+    check_array,
+    check_choice,
+    check_float,
+    check_int,
+    check_rng,
+    distinct_poses,
+)
+from robocal.calibration import RegistrationWarning, UndeterminedFramesWarning
+from robocal.calibration import problem as cm
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=1))
@@ -80,7 +84,7 @@ def _lm_result():
 
 
 def _planar():
-    return robocal.random_articulated_robot(2, rng=0)
+    return robocal.kinematics.random_articulated_robot(2, rng=0)
 
 
 NAN_Q = Q.copy()
@@ -92,8 +96,8 @@ Z3 = np.zeros((4, 3))
 #: public name -> [(argument the message starts with, bad call)]; every call must raise
 #: ValueError or TypeError with a message starting with that name.
 CASES = {
-    "ArticulatedPlanarRobot": [("lengths", lambda: robocal.ArticulatedPlanarRobot([np.nan, 1.0]))],
-    "LinearPlanarRobot": [("offsets", lambda: robocal.LinearPlanarRobot(np.full((2, 2), np.inf)))],
+    "ArticulatedPlanarRobot": [("lengths", lambda: robocal.kinematics.ArticulatedPlanarRobot([np.nan, 1.0]))],
+    "LinearPlanarRobot": [("offsets", lambda: robocal.kinematics.LinearPlanarRobot(np.full((2, 2), np.inf)))],
     "GAOptions": [("population", lambda: robocal.GAOptions(population="30")),
                   ("generations", lambda: robocal.GAOptions(generations=2.5)),
                   ("max_seconds", lambda: robocal.GAOptions(max_seconds=-1)),
@@ -113,210 +117,216 @@ CASES = {
                         np.where(np.eye(6, 2) > 0, np.nan, ROBOT.limits), ROBOT.joint_sign))],
     "accuracy_report": [("measured", lambda: robocal.accuracy_report(Z3, np.zeros(3))),
                         ("predicted", lambda: robocal.accuracy_report(Z3 + 1e200, Z3))],
-    "apply_frames": [("base", lambda: robocal.apply_frames(ROBOT, 2 * np.eye(4), np.zeros(3)))],
-    "articulated_data": [("n_samples", lambda: robocal.articulated_data(2, -1, rng=0))],
-    "articulated_ideal_position": [("theta", lambda: robocal.articulated_ideal_position(
+    "apply_frames": [("base", lambda: robocal.calibration.apply_frames(ROBOT, 2 * np.eye(4), np.zeros(3)))],
+    "articulated_data": [("n_samples", lambda: robocal.kinematics.articulated_data(2, -1, rng=0))],
+    "articulated_ideal_position": [("theta", lambda: robocal.kinematics.articulated_ideal_position(
         [[np.nan, 0.0]], [1.0, 1.0]))],
-    "articulated_joint_positions": [("theta", lambda: robocal.articulated_joint_positions(
+    "articulated_joint_positions": [("theta", lambda: robocal.kinematics.articulated_joint_positions(
         [[TEXT, 0.0]], [1.0, 1.0]))],
-    "articulated_measured_position": [("theta", lambda: robocal.articulated_measured_position(
+    "articulated_measured_position": [("theta", lambda: robocal.kinematics.articulated_measured_position(
         [[np.inf, 0.0]], [1.0, 1.0], [0.0, 0.0], [0.0, 0.0]))],
-    "backlash_offsets": [("backlash", lambda: robocal.backlash_offsets(np.ones((3, 6)), np.nan))],
-    "backlash_play": [("q", lambda: robocal.backlash_play(NAN_Q, 0.001))],
-    "batch_key": [("config", lambda: robocal.batch_key("adam"))],
-    "build_mlp": [("n_in", lambda: robocal.build_mlp(0, 3))],
+    "backlash_offsets": [("backlash", lambda: robocal.data.backlash_offsets(np.ones((3, 6)), np.nan))],
+    "backlash_play": [("q", lambda: robocal.data.backlash_play(NAN_Q, 0.001))],
+    "batch_key": [("config", lambda: robocal.nn.batch_key("adam"))],
+    "build_mlp": [("n_in", lambda: robocal.nn.build_mlp(0, 3))],
     "calibrate": [("rng", lambda: robocal.calibrate(ROBOT, Q, POS, method="ga", rng="abc")),
                   ("max_nfev", lambda: robocal.calibrate(ROBOT, Q, POS, max_nfev=0)),
                   ("q", lambda: robocal.calibrate(ROBOT, Q.astype(str), POS))],
-    "calibrate_nn": [("rng", lambda: robocal.calibrate_nn(ROBOT, Q, POS, rng=-1, epochs=2))],
-    "check_joints": [("q", lambda: robocal.check_joints([["0.1"] * 6], 6))],
-    "check_limits": [("q", lambda: robocal.check_limits(ROBOT, np.rad2deg(Q)))],
-    "check_rigid": [("tool", lambda: robocal.check_rigid(2 * np.eye(4), "tool"))],
-    "commanded_directions": [("q", lambda: robocal.commanded_directions(NAN_Q))],
+    "check_options": [("max_nfev", lambda: robocal.calibration.check_options("lm", {"max_nfev": -1}))],
+    "check_joints": [("q", lambda: robocal.kinematics.check_joints([["0.1"] * 6], 6))],
+    "check_limits": [("q", lambda: robocal.kinematics.check_limits(ROBOT, np.rad2deg(Q)))],
+    "check_rigid": [("tool", lambda: robocal.kinematics.check_rigid(2 * np.eye(4), "tool"))],
+    "commanded_directions": [("q", lambda: robocal.nn.commanded_directions(NAN_Q))],
     "compensate": [("q_nominal", lambda: robocal.compensate(Model(), ROBOT, np.rad2deg(Q[:2]))),
                    ("iterations", lambda: robocal.compensate(Model(), ROBOT, Q[:2],
                                                              iterations="many")),
                    ("tol", lambda: robocal.compensate(Model(), ROBOT, Q[:2], tol=np.nan)),
                    ("model", lambda: robocal.compensate(NaNModel(), ROBOT, Q[:2]))],
-    "compliance_offsets": [("compliance", lambda: robocal.compliance_offsets(ROBOT, Q, TEXT))],
-    "config_seed": [("config", lambda: robocal.config_seed("adam"))],
-    "coverage": [("truth", lambda: robocal.coverage(np.full((3, 3), np.nan), Z3[:3],
+    "compliance_offsets": [("compliance", lambda: robocal.data.compliance_offsets(ROBOT, Q, TEXT))],
+    "config_seed": [("config", lambda: robocal.nn.config_seed("adam"))],
+    "coverage": [("truth", lambda: robocal.nn.coverage(np.full((3, 3), np.nan), Z3[:3],
                                                     Z3[:3] + 1))],
-    "cx_blend": [("rng", lambda: robocal.cx_blend(Z3, Z3, rng=1.5))],
-    "cx_line": [("rng", lambda: robocal.cx_line(Z3, Z3, rng=True))],
-    "cx_sbx": [("rng", lambda: robocal.cx_sbx(Z3, Z3, rng="seed"))],
-    "cx_uniform": [("rng", lambda: robocal.cx_uniform(Z3, Z3, rng=-3))],
+    "cx_blend": [("rng", lambda: robocal.ga.cx_blend(Z3, Z3, rng=1.5))],
+    "cx_line": [("rng", lambda: robocal.ga.cx_line(Z3, Z3, rng=True))],
+    "cx_sbx": [("rng", lambda: robocal.ga.cx_sbx(Z3, Z3, rng="seed"))],
+    "cx_uniform": [("rng", lambda: robocal.ga.cx_uniform(Z3, Z3, rng=-3))],
     "deg2rad": [("deg", lambda: robocal.deg2rad("ninety"))],
-    "direction_features": [("q", lambda: robocal.direction_features(NAN_Q, np.ones((30, 6))))],
-    "effective_joints": [("q", lambda: robocal.effective_joints(ROBOT, NAN_Q))],
-    "ensemble_spread": [("x", lambda: robocal.ensemble_spread(Ensemble(), [[np.nan]]))],
-    "error_measure": [("reading", lambda: robocal.error_measure(Z3, reading="per furlong"))],
-    "error_names": [("n_joints", lambda: robocal.error_names("six"))],
+    "direction_features": [("q", lambda: robocal.nn.direction_features(NAN_Q, np.ones((30, 6))))],
+    "effective_joints": [("q", lambda: robocal.data.effective_joints(ROBOT, NAN_Q))],
+    "ensemble_spread": [("x", lambda: robocal.nn.ensemble_spread(Ensemble(), [[np.nan]]))],
+    "error_measure": [("reading", lambda: robocal.data.error_measure(Z3, reading="per furlong"))],
+    "error_names": [("n_joints", lambda: robocal.kinematics.error_names("six"))],
     "estimate_frames": [("position", lambda: robocal.estimate_frames(ROBOT, Q, POS * 1e200)),
                         ("k", lambda: robocal.estimate_frames(ROBOT, Q, POS, k=np.nan))],
     "evolve": [("population", lambda: robocal.evolve(lambda p: p.sum(1), [0], [1],
                                                      population=10.5)),
                ("rng", lambda: robocal.evolve(lambda p: p.sum(1), [0], [1], rng="abc"))],
-    "evolve_paper": [("generations", lambda: robocal.evolve_paper(lambda p: p.sum(1), 2,
+    "evolve_paper": [("generations", lambda: robocal.ga.evolve_paper(lambda p: p.sum(1), 2,
                                                                   generations=-3))],
-    "figure_png": [("fig", lambda: robocal.figure_png("not a figure"))],
-    "figure_widget": [("draw", lambda: robocal.figure_widget("not callable"))],
-    "fit_frames": [("k", lambda: robocal.fit_frames(_problem(), k=-1))],
-    "fit_gp": [("x", lambda: robocal.fit_gp(np.full((5, 2), np.nan), np.zeros((5, 1))))],
-    "fit_hybrid": [("options", lambda: robocal.fit_hybrid(_problem(), epochz=2))],
-    "fit_joint_map": [("measured", lambda: robocal.fit_joint_map(ROBOT, Q, POS.T, 2))],
-    "fit_nn": [("epochs", lambda: robocal.fit_nn(_problem(), epochs=-1))],
-    "fit_sequence": [("windows", lambda: robocal.fit_sequence(np.full((10, 3, 2), np.nan),
+    "figure_png": [("fig", lambda: robocal.widgets.figure_png("not a figure"))],
+    "figure_widget": [("draw", lambda: robocal.widgets.figure_widget("not callable"))],
+    "fit_de": [("maxiter", lambda: robocal.calibration.fit_de(_problem(), maxiter=0))],
+    "fit_ga": [("population", lambda: robocal.calibration.fit_ga(_problem(), population=1))],
+    "fit_lm": [("max_nfev", lambda: robocal.calibration.fit_lm(_problem(), max_nfev=0))],
+    "make_problem": [("robot", lambda: robocal.calibration.make_problem("kr6", Q, POS))],
+    "rotvec_to_rotation": [("w", lambda: robocal.kinematics.rotvec_to_rotation(np.zeros(2)))],
+    "skew": [("v", lambda: robocal.kinematics.skew([np.nan, 0.0, 0.0]))],
+    "fit_frames": [("k", lambda: robocal.calibration.fit_frames(_problem(), k=-1))],
+    "fit_gp": [("x", lambda: robocal.nn.fit_gp(np.full((5, 2), np.nan), np.zeros((5, 1))))],
+    "fit_hybrid": [("options", lambda: robocal.calibration.fit_hybrid(_problem(), epochz=2))],
+    "fit_joint_map": [("measured", lambda: robocal.calibration.fit_joint_map(ROBOT, Q, POS.T, 2))],
+    "fit_nn": [("epochs", lambda: robocal.calibration.fit_nn(_problem(), epochs=-1))],
+    "fit_sequence": [("windows", lambda: robocal.nn.fit_sequence(np.full((10, 3, 2), np.nan),
                                                               np.zeros((10, 3))))],
-    "fk_rates": [("repeat", lambda: robocal.fk_rates(ROBOT, Q, repeat=0))],
-    "fk_tables": [("tables", lambda: robocal.fk_tables(ROBOT, np.full((1, 6, 4), np.nan), Q))],
-    "fk_tables_positions": [("q", lambda: robocal.fk_tables_positions(ROBOT, ROBOT.mdh[None],
+    "fk_rates": [("repeat", lambda: robocal.bench.fk_rates(ROBOT, Q, repeat=0))],
+    "fk_tables": [("tables", lambda: robocal.kinematics.fk_tables(ROBOT, np.full((1, 6, 4), np.nan), Q))],
+    "fk_tables_positions": [("q", lambda: robocal.kinematics.fk_tables_positions(ROBOT, ROBOT.mdh[None],
                                                                       NAN_Q))],
-    "flatten_errors": [("errors", lambda: robocal.flatten_errors(np.zeros((6, 3))))],
+    "flatten_errors": [("errors", lambda: robocal.kinematics.flatten_errors(np.zeros((6, 3))))],
     "from_urdf": [("URDF text: tip", lambda: robocal.from_urdf(robocal.to_urdf(ROBOT), tip="nowhere"))],
-    "gravity_torques": [("q", lambda: robocal.gravity_torques(ROBOT, NAN_Q))],
+    "gravity_torques": [("q", lambda: robocal.data.gravity_torques(ROBOT, NAN_Q))],
     "identifiability": [("q", lambda: robocal.identifiability(ROBOT, NAN_Q))],
-    "init_uniform": [("rng", lambda: robocal.init_uniform([0], [1], 3, rng="x"))],
-    "joint_angles": [("q", lambda: robocal.joint_angles(ROBOT, NAN_Q))],
-    "joint_error": [("q", lambda: robocal.joint_error(np.zeros((6, 5, 2)), NAN_Q))],
-    "joint_frames": [("q", lambda: robocal.joint_frames(ROBOT, np.zeros(5)))],
-    "joint_jacobian": [("q", lambda: robocal.joint_jacobian(ROBOT, [[TEXT] * 6]))],
-    "joint_map_design": [("harmonics", lambda: robocal.joint_map_design(ROBOT, Q, -2))],
-    "kabsch": [("points", lambda: robocal.kabsch(np.outer(np.arange(5.0), [1, 2, 3]),
+    "init_uniform": [("rng", lambda: robocal.ga.init_uniform([0], [1], 3, rng="x"))],
+    "joint_angles": [("q", lambda: robocal.kinematics.joint_angles(ROBOT, NAN_Q))],
+    "joint_error": [("q", lambda: robocal.calibration.joint_error(np.zeros((6, 5, 2)), NAN_Q))],
+    "joint_frames": [("q", lambda: robocal.kinematics.joint_frames(ROBOT, np.zeros(5)))],
+    "joint_jacobian": [("q", lambda: robocal.kinematics.joint_jacobian(ROBOT, [[TEXT] * 6]))],
+    "joint_map_design": [("harmonics", lambda: robocal.calibration.joint_map_design(ROBOT, Q, -2))],
+    "kabsch": [("points", lambda: robocal.calibration.kabsch(np.outer(np.arange(5.0), [1, 2, 3]),
                                                  np.outer(np.arange(5.0), [1, 2, 3])))],
-    "linear_data": [("n_samples", lambda: robocal.linear_data(2, 2.5, rng=0))],
-    "linear_ideal_position": [("d", lambda: robocal.linear_ideal_position([[np.nan, 1.0]]))],
-    "linear_joint_positions": [("d", lambda: robocal.linear_joint_positions([[TEXT, 1.0]]))],
-    "linear_measured_position": [("d", lambda: robocal.linear_measured_position(
+    "linear_data": [("n_samples", lambda: robocal.kinematics.linear_data(2, 2.5, rng=0))],
+    "linear_ideal_position": [("d", lambda: robocal.kinematics.linear_ideal_position([[np.nan, 1.0]]))],
+    "linear_joint_positions": [("d", lambda: robocal.kinematics.linear_joint_positions([[TEXT, 1.0]]))],
+    "linear_measured_position": [("d", lambda: robocal.kinematics.linear_measured_position(
         [[np.inf, 1.0]], np.zeros((2, 2))))],
     "load_ipa": [("series", lambda: robocal.load_ipa(series="Z"))],
     # few poses (issue 11): geometry from full poses, the CV hybrid, what poses determine
-    "fit_geometric": [("sigma_position", lambda: robocal.fit_geometric(_problem(),
+    "fit_geometric": [("sigma_position", lambda: robocal.calibration.fit_geometric(_problem(),
                                                                         sigma_position=-1.0)),
-                      ("iterations", lambda: robocal.fit_geometric(_problem(), iterations="many"))],
-    "fit_hybrid_cv": [("harmonics", lambda: robocal.fit_hybrid_cv(_problem(), harmonics=[-2])),
-                      ("folds", lambda: robocal.fit_hybrid_cv(_problem(), folds=1))],
-    "identified_parameters": [("q", lambda: robocal.identified_parameters(ROBOT, NAN_Q))],
-    "pose_jacobian": [("q", lambda: robocal.pose_jacobian(ROBOT, NAN_Q))],
-    "reregister_frames": [("q", lambda: robocal.reregister_frames(_lm_result(), NAN_Q, POS)),
-                          ("max_nfev", lambda: robocal.reregister_frames(_lm_result(), Q, POS,
+                      ("iterations", lambda: robocal.calibration.fit_geometric(_problem(), iterations="many"))],
+    "fit_hybrid_cv": [("harmonics", lambda: robocal.calibration.fit_hybrid_cv(_problem(), harmonics=[-2])),
+                      ("folds", lambda: robocal.calibration.fit_hybrid_cv(_problem(), folds=1))],
+    "identified_parameters": [("q", lambda: robocal.calibration.identified_parameters(ROBOT, NAN_Q))],
+    "pose_jacobian": [("q", lambda: robocal.kinematics.pose_jacobian(ROBOT, NAN_Q))],
+    "reregister_frames": [("q", lambda: robocal.calibration.reregister_frames(_lm_result(), NAN_Q, POS)),
+                          ("max_nfev", lambda: robocal.calibration.reregister_frames(_lm_result(), Q, POS,
                                                                          max_nfev=0))],
     # scale-out (issue 13): seeded tasks on an executor
-    "run_tasks": [("executor", lambda: robocal.run_tasks(print, [(1,)], executor=object())),
-                  ("num_threads", lambda: robocal.run_tasks(print, [(1,)], num_threads=0)),
-                  ("fn", lambda: robocal.run_tasks("print", [(1,)]))],
-    "sweep": [("rng", lambda: robocal.sweep(print, [1], rng="abc"))],
-    "task_seeds": [("rng", lambda: robocal.task_seeds(1.5, 3)),
-                   ("shape", lambda: robocal.task_seeds(0, -3))],
-    "density_study": [("train_sets", lambda: robocal.density_study([], [], [], sizes=[1],
+    "run_tasks": [("executor", lambda: robocal.parallel.run_tasks(print, [(1,)], executor=object())),
+                  ("num_threads", lambda: robocal.parallel.run_tasks(print, [(1,)], num_threads=0)),
+                  ("fn", lambda: robocal.parallel.run_tasks("print", [(1,)]))],
+    "sweep": [("rng", lambda: robocal.parallel.sweep(print, [1], rng="abc"))],
+    "task_seeds": [("rng", lambda: robocal.parallel.task_seeds(1.5, 3)),
+                   ("shape", lambda: robocal.parallel.task_seeds(0, -3))],
+    "density_study": [("train_sets", lambda: robocal.studies.density_study([], [], [], sizes=[1],
                                                                    rng=0))],
     # studies on measured data (chapter 7b)
-    "pose_density_study": [("sizes", lambda: robocal.pose_density_study(
+    "pose_density_study": [("sizes", lambda: robocal.studies.pose_density_study(
                                ROBOT, Q, POS, sizes=[-5], test=np.arange(20, 30))),
-                           ("seeds[0]", lambda: robocal.pose_density_study(
+                           ("seeds[0]", lambda: robocal.studies.pose_density_study(
                                ROBOT, Q, POS, sizes=[10], test=np.arange(20, 30), seeds="a"))],
-    "blocked_splits": [("labels", lambda: robocal.blocked_splits([np.nan, 1.0])),
-                       ("labels", lambda: robocal.blocked_splits([1, 1, 1]))],
-    "random_splits": [("folds", lambda: robocal.random_splits(np.arange(10), folds="3")),
-                      ("rng", lambda: robocal.random_splits(np.arange(10), rng="abc"))],
-    "inner_splits": [("folds", lambda: robocal.inner_splits(np.arange(10), folds=1))],
-    "plateau_sessions": [("values", lambda: robocal.plateau_sessions([1.0, np.nan, 2.0])),
-                         ("min_fraction", lambda: robocal.plateau_sessions(np.ones(10),
+    "blocked_splits": [("labels", lambda: robocal.studies.blocked_splits([np.nan, 1.0])),
+                       ("labels", lambda: robocal.studies.blocked_splits([1, 1, 1]))],
+    "random_splits": [("folds", lambda: robocal.studies.random_splits(np.arange(10), folds="3")),
+                      ("rng", lambda: robocal.studies.random_splits(np.arange(10), rng="abc"))],
+    "inner_splits": [("folds", lambda: robocal.studies.inner_splits(np.arange(10), folds=1))],
+    "plateau_sessions": [("values", lambda: robocal.studies.plateau_sessions([1.0, np.nan, 2.0])),
+                         ("min_fraction", lambda: robocal.studies.plateau_sessions(np.ones(10),
                                                                            min_fraction=2))],
-    "harmonics_ladder": [("limit", lambda: robocal.harmonics_ladder([2, 4], limit=-3))],
-    "harmonics_curve": [("ridge", lambda: robocal.harmonics_curve(
-                            ROBOT, Q, POS, robocal.random_splits(np.arange(30), rng=0),
+    "harmonics_ladder": [("limit", lambda: robocal.studies.harmonics_ladder([2, 4], limit=-3))],
+    "harmonics_curve": [("ridge", lambda: robocal.studies.harmonics_curve(
+                            ROBOT, Q, POS, robocal.studies.random_splits(np.arange(30), rng=0),
                             ridge=-1))],
-    "choose_split_harmonics": [("factor", lambda: robocal.choose_split_harmonics(
-                                   ROBOT, Q, POS, robocal.random_splits(np.arange(30), rng=0),
+    "choose_split_harmonics": [("factor", lambda: robocal.studies.choose_split_harmonics(
+                                   ROBOT, Q, POS, robocal.studies.random_splits(np.arange(30), rng=0),
                                    factor=0.5))],
-    "validation_study": [("q", lambda: robocal.validation_study(
+    "validation_study": [("q", lambda: robocal.studies.validation_study(
                              ROBOT, NAN_Q, POS, {"a": (np.arange(20), np.arange(20, 30))}))],
     "load_result": [("x.json", lambda: _write("x.json", "[]") and robocal.load_result("x.json"))],
     "load_robot": [("spec", lambda: robocal.load_robot(3.5))],
-    "make_compliant_dataset": [("n", lambda: robocal.make_compliant_dataset(ROBOT, TRUE, -5, 0.0,
+    "make_compliant_dataset": [("n", lambda: robocal.data.make_compliant_dataset(ROBOT, TRUE, -5, 0.0,
                                                                             rng=0))],
     "make_dataset": [("noise", lambda: robocal.make_dataset(ROBOT, TRUE, 5, rng=0,
                                                             noise=np.nan)),
                      ("rng", lambda: robocal.make_dataset(ROBOT, TRUE, 5, rng=1.5))],
-    "make_scaled_dataset": [("before", lambda: robocal.make_scaled_dataset(
+    "make_scaled_dataset": [("before", lambda: robocal.data.make_scaled_dataset(
         ROBOT, robocal.random_errors(ROBOT, rng=0), 5, np.nan, rng=0))],
-    "make_train_test": [("n_train", lambda: robocal.make_train_test(ROBOT, TRUE, "5", 5))],
-    "make_trajectories": [("n_steps", lambda: robocal.make_trajectories(ROBOT, TRUE, 2, -1,
+    "make_train_test": [("n_train", lambda: robocal.data.make_train_test(ROBOT, TRUE, "5", 5))],
+    "make_trajectories": [("n_steps", lambda: robocal.data.make_trajectories(ROBOT, TRUE, 2, -1,
                                                                         0.001, rng=0))],
-    "mapped": [("fitness_one", lambda: robocal.mapped("not callable"))],
-    "mdh_transform": [("alpha", lambda: robocal.mdh_transform(TEXT, 0, 0, 0))],
+    "mapped": [("fitness_one", lambda: robocal.ga.mapped("not callable"))],
+    "mdh_transform": [("alpha", lambda: robocal.kinematics.mdh_transform(TEXT, 0, 0, 0))],
     "measure": [("noise", lambda: robocal.measure(TRUE, Q, rng=0, noise=-1))],
-    "motion_signs": [("q", lambda: robocal.motion_signs(NAN_Q))],
-    "mse": [("b", lambda: robocal.mse(Z3, np.zeros((4, 1))))],
-    "mut_correlated": [("rng", lambda: robocal.mut_correlated(Z3, Z3, 0.1, rng="x"))],
-    "mut_gaussian": [("sigma", lambda: robocal.mut_gaussian(Z3, np.nan))],
-    "nn_features": [("inputs", lambda: robocal.nn_features(ROBOT, Q, inputs="elbows"))],
-    "observability": [("criterion", lambda: robocal.observability(ROBOT, Q, criterion="Z"))],
-    "one_fifth_rule": [("success_rate", lambda: robocal.one_fifth_rule(0.1, np.nan))],
-    "optimiser_race": [("n_poses", lambda: robocal.optimiser_race(-5))],
-    "paper_split": [("n_train", lambda: robocal.paper_split(
+    "motion_signs": [("q", lambda: robocal.data.motion_signs(NAN_Q))],
+    "mse": [("b", lambda: robocal.nn.mse(Z3, np.zeros((4, 1))))],
+    "mut_correlated": [("rng", lambda: robocal.ga.mut_correlated(Z3, Z3, 0.1, rng="x"))],
+    "mut_gaussian": [("sigma", lambda: robocal.ga.mut_gaussian(Z3, np.nan))],
+    "nn_features": [("inputs", lambda: robocal.calibration.nn_features(ROBOT, Q, inputs="elbows"))],
+    "observability": [("criterion", lambda: robocal.calibration.observability(ROBOT, Q, criterion="Z"))],
+    "one_fifth_rule": [("success_rate", lambda: robocal.ga.one_fifth_rule(0.1, np.nan))],
+    "optimiser_race": [("n_poses", lambda: robocal.bench.peers.optimiser_race(-5))],
+    "paper_split": [("n_train", lambda: robocal.calibration.paper_split(
         robocal.make_dataset(ROBOT, TRUE, 20, rng=0), n_train=-1))],
     "pose_to_xyzrpy": [("T", lambda: robocal.pose_to_xyzrpy(np.full((4, 4), np.nan)))],
     "position_errors": [("predicted", lambda: robocal.position_errors(POS, POS[0])),
                         ("measured", lambda: robocal.position_errors(POS, POS[:, :1]))],
-    "position_jacobian": [("point", lambda: robocal.position_jacobian(ROBOT, Q, [np.nan] * 3))],
-    "position_joints": [("q", lambda: robocal.position_joints(ROBOT, NAN_Q))],
-    "probe_positions": [("flange", lambda: robocal.probe_positions(np.zeros((3, 3)), np.eye(4),
+    "position_jacobian": [("point", lambda: robocal.kinematics.position_jacobian(ROBOT, Q, [np.nan] * 3))],
+    "position_joints": [("q", lambda: robocal.calibration.position_joints(ROBOT, NAN_Q))],
+    "probe_positions": [("flange", lambda: robocal.calibration.probe_positions(np.zeros((3, 3)), np.eye(4),
                                                                    np.zeros(3)))],
     "rad2deg": [("rad", lambda: robocal.rad2deg("pi"))],
-    "random_articulated_robot": [("n_links", lambda: robocal.random_articulated_robot(0))],
+    "random_articulated_robot": [("n_links", lambda: robocal.kinematics.random_articulated_robot(0))],
     "random_errors": [("angle", lambda: robocal.random_errors(ROBOT, rng=0, angle=np.nan))],
-    "random_linear_robot": [("n_links", lambda: robocal.random_linear_robot(-2))],
-    "random_walk": [("step", lambda: robocal.random_walk(ROBOT, 2, 3, rng=0, step=np.nan))],
-    "rbf_kernel": [("signal", lambda: robocal.rbf_kernel(Z3, Z3, np.ones(3), np.nan))],
+    "random_linear_robot": [("n_links", lambda: robocal.kinematics.random_linear_robot(-2))],
+    "random_walk": [("step", lambda: robocal.data.random_walk(ROBOT, 2, 3, rng=0, step=np.nan))],
+    "rbf_kernel": [("signal", lambda: robocal.nn.rbf_kernel(Z3, Z3, np.ones(3), np.nan))],
     "read_measurements": [("unit", lambda: robocal.read_measurements("x.csv", "furlong"))],
-    "read_robot_file": [("/no/such/robot.toml", lambda: robocal.read_robot_file("/no/such/robot.toml"))],
-    "repair_reflect": [("lower", lambda: robocal.repair_reflect(Z3, [np.nan] * 3, [1] * 3))],
-    "reregister_base": [("q", lambda: robocal.reregister_base(_lm_result(), np.rad2deg(Q[:3]),
+    "read_robot_file": [("/no/such/robot.toml", lambda: robocal.kinematics.read_robot_file("/no/such/robot.toml"))],
+    "repair_reflect": [("lower", lambda: robocal.ga.repair_reflect(Z3, [np.nan] * 3, [1] * 3))],
+    "reregister_base": [("q", lambda: robocal.calibration.reregister_base(_lm_result(), np.rad2deg(Q[:3]),
                                                               POS[:3])),
-                        ("measured", lambda: robocal.reregister_base(_lm_result(), Q[:4],
+                        ("measured", lambda: robocal.calibration.reregister_base(_lm_result(), Q[:4],
                                                                      POS[::-1][:4]))],
-    "robot_from_table": [("base", lambda: robocal.robot_from_table(ROBOT.mdh, base=2 * np.eye(4))),
-                         ("limits", lambda: robocal.robot_from_table(ROBOT.mdh,
+    "robot_from_table": [("base", lambda: robocal.kinematics.robot_from_table(ROBOT.mdh, base=2 * np.eye(4))),
+                         ("limits", lambda: robocal.kinematics.robot_from_table(ROBOT.mdh,
                                                                      limits=[["-pi", "pi"]] * 6)),
-                         ("table", lambda: robocal.robot_from_table(ROBOT.mdh.astype(str)))],
-    "rotation_to_rpy": [("R", lambda: robocal.rotation_to_rpy(np.full((3, 3), np.nan)))],
-    "rpy_to_rotation": [("rpy", lambda: robocal.rpy_to_rotation([TEXT, 0, 0]))],
-    "sample_data": [("n_samples", lambda: robocal.sample_data(_planar(), -1, rng=0))],
+                         ("table", lambda: robocal.kinematics.robot_from_table(ROBOT.mdh.astype(str)))],
+    "rotation_to_rpy": [("R", lambda: robocal.kinematics.rotation_to_rpy(np.full((3, 3), np.nan)))],
+    "rpy_to_rotation": [("rpy", lambda: robocal.kinematics.rpy_to_rotation([TEXT, 0, 0]))],
+    "sample_data": [("n_samples", lambda: robocal.kinematics.sample_data(_planar(), -1, rng=0))],
     "sample_joints": [("n", lambda: robocal.sample_joints(ROBOT, "3", rng=0)),
                       ("rng", lambda: robocal.sample_joints(ROBOT, 3, rng=-1))],
     "save_result": [("result", lambda: robocal.save_result(object(), "never.json"))],
     "search_networks": [("population", lambda: robocal.search_networks(
         Z3, Z3, population="16")), ("rng", lambda: robocal.search_networks(Z3, Z3, rng="abc"))],
-    "sel_best": [("k", lambda: robocal.sel_best(np.arange(5.0), -1))],
-    "sel_tournament": [("rng", lambda: robocal.sel_tournament(np.arange(5.0), 2, rng=2.5))],
-    "sel_truncation": [("rng", lambda: robocal.sel_truncation(np.arange(5.0), 2, 3, rng="x"))],
-    "select_harmonics": [("measured", lambda: robocal.select_harmonics(ROBOT, Q, POS[:5]))],
-    "select_poses": [("n", lambda: robocal.select_poses(ROBOT, Q, 2.5)),
-                     ("criterion", lambda: robocal.select_poses(ROBOT, Q, 5, criterion=["D"]))],
-    "sequence_windows": [("k", lambda: robocal.sequence_windows(np.zeros((3, 10, 6)), 0))],
-    "skeleton_points": [("q", lambda: robocal.skeleton_points(ROBOT, NAN_Q))],
-    "split_validation": [("val_fraction", lambda: robocal.split_validation(Z3, Z3, np.nan))],
-    "standard_dh_fk": [("dh", lambda: robocal.standard_dh_fk(np.full((6, 4), np.nan),
+    "sel_best": [("k", lambda: robocal.ga.sel_best(np.arange(5.0), -1))],
+    "sel_tournament": [("rng", lambda: robocal.ga.sel_tournament(np.arange(5.0), 2, rng=2.5))],
+    "sel_truncation": [("rng", lambda: robocal.ga.sel_truncation(np.arange(5.0), 2, 3, rng="x"))],
+    "select_harmonics": [("measured", lambda: robocal.calibration.select_harmonics(ROBOT, Q, POS[:5]))],
+    "select_poses": [("n", lambda: robocal.calibration.select_poses(ROBOT, Q, 2.5)),
+                     ("criterion", lambda: robocal.calibration.select_poses(ROBOT, Q, 5, criterion=["D"]))],
+    "sequence_windows": [("k", lambda: robocal.nn.sequence_windows(np.zeros((3, 10, 6)), 0))],
+    "skeleton_points": [("q", lambda: robocal.kinematics.skeleton_points(ROBOT, NAN_Q))],
+    "split_validation": [("val_fraction", lambda: robocal.nn.split_validation(Z3, Z3, np.nan))],
+    "standard_dh_fk": [("dh", lambda: robocal.kinematics.standard_dh_fk(np.full((6, 4), np.nan),
                                                              np.zeros(6)))],
-    "standard_to_mdh": [("dh", lambda: robocal.standard_to_mdh(np.full((6, 3), 1.0)))],
+    "standard_to_mdh": [("dh", lambda: robocal.kinematics.standard_to_mdh(np.full((6, 3), 1.0)))],
     "to_urdf": [("effort", lambda: robocal.to_urdf(ROBOT, effort="strong"))],
-    "torch_generator": [("rng", lambda: robocal.torch_generator("abc"))],
-    "train_batched": [("x", lambda: robocal.train_batched(np.full((5, 1), np.nan),
+    "torch_generator": [("rng", lambda: robocal.nn.torch_generator("abc"))],
+    "train_batched": [("x", lambda: robocal.nn.train_batched(np.full((5, 1), np.nan),
                                                           np.zeros((5, 1)), n_members=1))],
     "train_network": [("x", lambda: robocal.train_network(np.full((5, 1), np.inf),
                                                           np.zeros((5, 1)))),
                       ("rng", lambda: robocal.train_network(np.zeros((5, 1)), np.zeros((5, 1)),
                                                             robocal.NetworkConfig(epochs=1),
                                                             rng="abc"))],
-    "train_sequential": [("y", lambda: robocal.train_sequential(np.zeros((5, 1)),
+    "train_sequential": [("y", lambda: robocal.nn.train_sequential(np.zeros((5, 1)),
                                                                 [[TEXT]] * 5, n_members=1))],
     "train_test_split": [("n_train", lambda: robocal.train_test_split(
         robocal.make_dataset(ROBOT, TRUE, 10, rng=0), -3))],
-    "training_speedup": [("members", lambda: robocal.training_speedup(members=0))],
-    "unflatten_errors": [("flat", lambda: robocal.unflatten_errors(np.zeros(23)))],
-    "within_limits": [("q", lambda: robocal.within_limits(ROBOT, NAN_Q))],
+    "training_speedup": [("members", lambda: robocal.bench.training_speedup(members=0))],
+    "unflatten_errors": [("flat", lambda: robocal.kinematics.unflatten_errors(np.zeros(23)))],
+    "within_limits": [("q", lambda: robocal.kinematics.within_limits(ROBOT, NAN_Q))],
     "write_measurements": [("q", lambda: robocal.write_measurements("never.csv", NAN_Q, POS,
                                                                     "rad"))],
     "xyzrpy_to_pose": [("p", lambda: robocal.xyzrpy_to_pose([np.nan] * 6))],
@@ -328,7 +338,8 @@ CASES = {
 EXEMPT = {
     # result / record types (frozen dataclasses returned by the entry points)
     "AccuracyReport": "result type", "BatchedNetworks": "result type",
-    "CalibrationResult": "result type", "Dataset": "result type", "FrameFit": "result type",
+    "CalibrationResult": "result type", "Fit": "result type (of the fit_* functions)",
+    "Problem": "record type (make_problem checks what goes in)", "Dataset": "result type", "FrameFit": "result type",
     "GAResult": "result type", "GaussianProcess": "result type",
     "HybridCalibrationResult": "result type", "IPAData": "result type",
     "Identifiability": "result type", "JointMap": "result type",
@@ -353,13 +364,25 @@ EXEMPT = {
 }
 
 
-def _public_callables():
-    names = getattr(robocal, "__all__", None)
-    if names is None:
-        names = [n for n in dir(robocal) if not n.startswith("_")]
-    return sorted(n for n in names
-                  if not isinstance(getattr(robocal, n), types.ModuleType)
-                  and callable(getattr(robocal, n)))
+#: Every module whose ``__all__`` is public API: the package, its subpackages and
+#: the opt-in modules.
+PUBLIC_MODULES = ("robocal", "robocal.kinematics", "robocal.data", "robocal.ga", "robocal.nn",
+                  "robocal.calibration", "robocal.studies", "robocal.parallel", "robocal.bench",
+                  "robocal.widgets")
+
+
+def _public_callables(extra=()):
+    import importlib
+    found = {}
+    for name in PUBLIC_MODULES + tuple(extra):
+        mod = importlib.import_module(name)
+        for n in mod.__all__:
+            obj = getattr(mod, n)
+            if isinstance(obj, types.ModuleType) or not callable(obj):
+                continue
+            assert found.get(n, obj) is obj, f"{n} names two different objects"
+            found[n] = obj
+    return sorted(found)
 
 
 def test_every_public_callable_has_an_adversarial_case():
@@ -373,7 +396,9 @@ def test_every_public_callable_has_an_adversarial_case():
 
 def test_the_registry_check_catches_a_new_function(monkeypatch):
     """The completeness test above can fail: a new public function without a case is found."""
-    monkeypatch.setattr(robocal, "brand_new_entry_point", lambda x: x, raising=False)
+    monkeypatch.setattr(robocal.calibration, "brand_new_entry_point", lambda x: x, raising=False)
+    monkeypatch.setattr(robocal.calibration, "__all__",
+                        [*robocal.calibration.__all__, "brand_new_entry_point"])
     assert "brand_new_entry_point" in set(_public_callables()) - set(CASES) - set(EXEMPT)
 
 
@@ -474,7 +499,7 @@ def test_wrong_shapes_never_broadcast(data):
     for call, name in ((lambda m: robocal.calibrate(ROBOT, Q, m), "measured"),
                        (lambda m: robocal.position_errors(POS, m), "measured|predicted, measured"),
                        (lambda m: robocal.accuracy_report(POS, m), "measured"),
-                       (lambda m: robocal.kabsch(POS, m), "points, targets|targets")):
+                       (lambda m: robocal.calibration.kabsch(POS, m), "points, targets|targets")):
         with pytest.raises(ValueError, match=rf"^({name})"):
             call(bad)
 
@@ -527,7 +552,7 @@ def test_bad_seeds_are_refused_everywhere(rng):
     for call in (lambda: robocal.calibrate(ROBOT, Q, POS, method="ga", rng=rng),
                  lambda: robocal.sample_joints(ROBOT, 3, rng=rng),
                  lambda: robocal.evolve(lambda p: p.sum(1), [0], [1], rng=rng),
-                 lambda: robocal.torch_generator(rng)):
+                 lambda: robocal.nn.torch_generator(rng)):
         with pytest.raises(BAD, match=r"^rng: expected a seed"):
             call()
 
@@ -565,7 +590,7 @@ def test_the_shared_checks():
 # --------------------------------------------------------------------------- messages
 def test_a_misspelt_hybrid_option_is_named_before_the_lm_stage(monkeypatch):
     ran = []
-    monkeypatch.setattr("robocal.calibration_hybrid.fit_lm",
+    monkeypatch.setattr("robocal.calibration.fit_lm",
                         lambda *a, **k: ran.append(1) or cm.fit_lm(*a, **k))
     with pytest.raises(ValueError, match=r"^options: .*'epoch'.* for method 'hybrid'"):
         robocal.calibrate(ROBOT, Q, POS, method="hybrid", epoch=2)
@@ -649,7 +674,7 @@ def test_frames_from_poses_differing_only_in_the_last_joint_warn():
     r = robocal.ur10()
     q = np.repeat(robocal.sample_joints(r, 1, rng=0), 20, axis=0)
     q[:, 5] = np.linspace(-3, 3, 20)
-    m = robocal.probe_positions(r.fk(q), np.eye(4), [10.0, 20.0, 100.0]) + [1000.0, 0, 0]
+    m = robocal.calibration.probe_positions(r.fk(q), np.eye(4), [10.0, 20.0, 100.0]) + [1000.0, 0, 0]
     with pytest.warns(UndeterminedFramesWarning, match=r"^q: the 20 poses do not determine "
                                                        r"the frames \(condition number"):
         robocal.estimate_frames(r, q, m)
@@ -658,7 +683,7 @@ def test_frames_from_poses_differing_only_in_the_last_joint_warn():
 def test_frames_from_generic_poses_do_not_warn():
     r = robocal.ur10()
     q = robocal.sample_joints(r, 20, rng=0)
-    m = robocal.probe_positions(r.fk(q), np.eye(4), [10.0, 20.0, 100.0]) + [1000.0, 0, 0]
+    m = robocal.calibration.probe_positions(r.fk(q), np.eye(4), [10.0, 20.0, 100.0]) + [1000.0, 0, 0]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         robocal.estimate_frames(r, q, m)
@@ -670,7 +695,7 @@ def test_frames_from_generic_poses_do_not_warn():
 def test_kabsch_refuses_collinear_points(direction, n):
     p = np.outer(np.linspace(0, 100, n), direction)
     with pytest.raises(ValueError, match=r"^points: the \d+ points are collinear"):
-        robocal.kabsch(p, p + 1.0)
+        robocal.calibration.kabsch(p, p + 1.0)
 
 
 # --------------------------------------------------------------------------- checked outputs
@@ -695,7 +720,7 @@ def test_commands_outside_the_limits_warn():
     q0 = Q[:1].copy()
     q0[0, 0] = ROBOT.limits[0, 1] - 1e-9               # on the limit of joint 1
     target = ROBOT.fk(q0)[:, :3, 3]
-    step = robocal.joint_jacobian(ROBOT, q0)[0, :3, 0]   # move further along joint 1
+    step = robocal.kinematics.joint_jacobian(ROBOT, q0)[0, :3, 0]   # move further along joint 1
     with pytest.warns(CompensationWarning, match=r"commands outside the joint limits"):
         robocal.compensate(Model(), ROBOT, q0, target + 5.0 * step / np.linalg.norm(step),
                            orientation="free")
@@ -709,15 +734,15 @@ def test_compensation_refuses_joints_in_degrees_or_outside_the_limits():
 def test_reregistration_checks_its_points():
     res = _lm_result()
     with pytest.raises(ValueError, match=r"^q: joint values outside the joint limits"):
-        robocal.reregister_base(res, np.rad2deg(Q[:3]), POS[:3])
+        robocal.calibration.reregister_base(res, np.rad2deg(Q[:3]), POS[:3])
     with pytest.raises(ValueError, match=r"^measured: the rigid re-registration misses"):
-        robocal.reregister_base(res, Q[:4], POS[::-1][:4])
+        robocal.calibration.reregister_base(res, Q[:4], POS[::-1][:4])
     shifted = POS[:5] + [0.0, 0.0, 2.0]
     shifted[0] += 12.0                                  # one point 12 mm off
     with pytest.warns(RegistrationWarning, match=r"^measured: .*misses its 5 points"):
-        robocal.reregister_base(res, Q[:5], shifted)
+        robocal.calibration.reregister_base(res, Q[:5], shifted)
     with pytest.raises(ValueError, match=r"^measured: "):
-        robocal.reregister_base(res, Q[:5], POS[:5] * 1e12)
+        robocal.calibration.reregister_base(res, Q[:5], POS[:5] * 1e12)
 
 
 # --------------------------------------------------------------------------- the CLI

@@ -61,7 +61,7 @@ def test_urdf_text_describes_the_chain(robot):
     qk = np.array([0.1, -0.4, 0.3, 0.7, -0.2, 1.1])
     T = np.eye(4)
     for i, s in enumerate(robot.joint_sign):
-        T = T @ offs[i] @ robocal.mdh_transform(0.0, 0.0, s * qk[i], 0.0)
+        T = T @ offs[i] @ robocal.kinematics.mdh_transform(0.0, 0.0, s * qk[i], 0.0)
     assert np.allclose(T @ offs[6], robot.fk(qk), atol=1e-9)
 
 
@@ -166,10 +166,10 @@ def test_training_speedup_tiny():
 
 
 def test_missing_peer_is_left_out_with_a_warning(robot, q, monkeypatch, caplog):
-    from robocal import bench_peers
+    from robocal.bench import peers as bench_peers
     monkeypatch.setattr(bench_peers, "peer_available", lambda name: name not in ("cma", "deap",
                                                                                   "roboticstoolbox"))
-    with caplog.at_level("WARNING", logger="robocal.bench_peers"):
+    with caplog.at_level("WARNING", logger="robocal.bench.peers"):
         race = bench.optimiser_race(10, max_seconds=0.1, rng=0)
         rates = bench.fk_rates(robot, q[:20], repeat=1, check=False)
     assert list(race) == ["ga", "de"]

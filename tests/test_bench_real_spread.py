@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import calibration_pose as cp
-from robocal.calibration import _estimated_frames
+from robocal.calibration import geometric as cp
+from robocal.calibration.core import _estimated_frames
 
 ROOT = Path(__file__).resolve().parents[1]
 SP, SO = 0.01, 4e-5

@@ -4,8 +4,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from robocal import (CALIBRATION_METHODS, CalibrationResult, calibrate, flatten_errors,
-                     kr6r900, make_dataset, position_errors, random_errors)
+from robocal import METHODS as CALIBRATION_METHODS
+from robocal import (
+    CalibrationResult,
+    calibrate,
+    kr6r900,
+    make_dataset,
+    position_errors,
+    random_errors,
+)
+from robocal.kinematics import flatten_errors
 
 ROBOT = kr6r900()
 ERRORS = random_errors(ROBOT, rng=1)
@@ -226,7 +234,7 @@ def test_cross_validated_methods_keep_the_result_contract(method, options):
     report are of what predict returns (per-pose mm^2); compensate reaches its targets."""
     import robocal
     tracker = robocal.xyzrpy_to_pose([2000.0, -500.0, 300.0, 0.1, -0.05, 1.5])
-    seen = robocal.apply_frames(TRUE, tracker, np.array([8.0, -4.0, 70.0]))
+    seen = robocal.calibration.apply_frames(TRUE, tracker, np.array([8.0, -4.0, 70.0]))
     data = make_dataset(ROBOT, TRUE, 80, rng=5, noise=0.0)
     q = data.q
     m = seen.fk(q)[:, :3, 3] + np.random.default_rng(6).normal(0, 0.01, (80, 3))

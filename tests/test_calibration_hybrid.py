@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal.calibration_hybrid import HybridCalibrationResult, reregister_base
+from robocal import HybridCalibrationResult
+from robocal.calibration import reregister_base
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=1))

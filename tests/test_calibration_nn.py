@@ -3,7 +3,13 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal.calibration_nn import calibrate_nn, nn_features, paper_split, position_joints
+from robocal.calibration import nn_features, paper_split, position_joints
+
+
+def calibrate_nn(robot, q, measured, **options):
+    """The network method through the one entry point, calibrate(method=\"nn\")."""
+    return robocal.calibrate(robot, q, measured, method="nn", **options)
+
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=1))
@@ -52,7 +58,7 @@ def test_paper_network_converges_by_default():
 
 def test_paper_adam_training_does_not_freeze():
     """The staircase decay is floored: the learning rate never falls below min_learning_rate."""
-    cfg = robocal.nn.PAPER_CONFIG
+    cfg = robocal.nn.mlp.PAPER_CONFIG
     assert cfg.learning_rate_at(10**7) == cfg.min_learning_rate > 0
     assert (cfg.hidden, cfg.activation, cfg.loss, cfg.optimizer) == ((50, 50), "tanh", "mae",
                                                                     "adam")
@@ -131,13 +137,13 @@ def test_features():
 
 def test_through_its_public_name(split):
     train, _ = split
-    res = robocal.calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, epochs=2,
+    res = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, epochs=2,
                                config=robocal.NetworkConfig(hidden=(8,)))
     assert res.info["config"].hidden == (8,)
     assert res.info["config"].epochs == 2
 
 
-@pytest.mark.skipif("nn" not in robocal.CALIBRATION_METHODS, reason="registry entry pending")
+@pytest.mark.skipif("nn" not in robocal.METHODS, reason="registry entry pending")
 def test_calibrate_dispatch(split):
     train, test = split
     a = robocal.calibrate(ROBOT, train.q, train.measured_position, method="nn", rng=0, **FAST)

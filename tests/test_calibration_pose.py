@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import calibration_pose as cp
-from robocal.calibration_hybrid_cv import JointMap
-from robocal.frames import rotvec_to_rotation
+from robocal.calibration import JointMap
+from robocal.calibration import geometric as cp
+from robocal.kinematics import rotvec_to_rotation
 
 HAVE_DATA = robocal.ipa_data_available()
 SP, SO = 0.01, 4e-5            # mm, rad: tracker-like standard deviations
@@ -102,7 +102,7 @@ def test_loo_shortcut_matches_refitting_on_a_linear_problem():
     r, _, _, q, pos, R = simulated(25, rng=8, noise=1.0)
     data = cp._Data(q, pos, R, np.full((25, 3), 1 / SP), np.full((25, 3), 1 / SO))
     fr = robocal.estimate_frames(r, q, pos)
-    framed = robocal.apply_frames(r, fr.base, fr.tool)
+    framed = robocal.calibration.apply_frames(r, fr.base, fr.tool)
     keep = np.arange(25) != 4
     # without a ridge the shortcut is the refit to first order; with one, the refit's penalty
     # weights (J^T J)_kk change with the pose dropped, the shortcut keeps the full set's
@@ -159,7 +159,7 @@ def test_bad_inputs_name_the_argument():
 
 
 @pytest.mark.skipif(not HAVE_DATA,
-                    reason="ipa-robot-accuracy data not found (see robocal.data_ipa)")
+                    reason="ipa-robot-accuracy data not found (see robocal.data.ipa)")
 def test_series_a_few_poses():
     d = robocal.load_ipa(series="A")
     r = robocal.ur10()

@@ -23,7 +23,7 @@ def files(tmp_path_factory):
     true = r.with_errors(robocal.random_errors(r, rng=1))
     data = robocal.make_dataset(r, true, 100, rng=2, noise=0.02)
     base = robocal.xyzrpy_to_pose([2500.0, -400.0, -700.0, 0.01, -0.02, 2.0])
-    m = robocal.probe_positions(true.fk(data.q), base, [10.0, -5.0, 60.0])
+    m = robocal.calibration.probe_positions(true.fk(data.q), base, [10.0, -5.0, 60.0])
     m = m + np.random.default_rng(3).normal(0.0, 0.02, m.shape)
     robocal.write_measurements(d / "tracker.csv", data.q, m, unit="deg")
     robocal.write_measurements(d / "flange.csv", data.q, data.measured_position, unit="rad")

@@ -5,7 +5,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import robocal
-from robocal.compensation import compensate, joint_jacobian
+from robocal import compensate
+from robocal.kinematics import joint_jacobian
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=1))
@@ -96,7 +97,7 @@ def test_works_with_parametric_results():
 
 def test_nn_result_offers_compensate():
     data = robocal.make_dataset(ROBOT, TRUE, 80, rng=7)
-    res = robocal.calibrate_nn(ROBOT, data.q, data.measured_position, rng=0, epochs=20)
+    res = robocal.calibrate(ROBOT, data.q, data.measured_position, method="nn", rng=0, epochs=20)
     q = robocal.sample_joints(ROBOT, 5, rng=8, box=BOX)
     q_cmd = res.compensate(q)
     assert np.abs(res.predict(q_cmd) - positions(ROBOT, q)).max() < 1e-6
@@ -141,7 +142,7 @@ def test_compensation_in_the_tracker_frame(method):
     tracker = robocal.xyzrpy_to_pose([2500.0, -800.0, 400.0, 0.1, -0.2, 2.0])
     probe = np.eye(4)
     probe[:3, 3] = [10.0, -5.0, 90.0]
-    seen = robocal.apply_frames(true, tracker, probe[:3, 3])
+    seen = robocal.calibration.apply_frames(true, tracker, probe[:3, 3])
     q = robocal.sample_joints(nominal, 150, rng=4)
     measured = seen.fk(q)[:, :3, 3]
     kw = {} if method == "frames" else {"base": "estimate", "tool": "estimate"}

@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import data_ipa
-from robocal.frames import estimate_frames
-from robocal.ur import UR10_ROS_BASE, ur10
+from robocal import estimate_frames, ur10
+from robocal.data import ipa as data_ipa
+from robocal.kinematics.ur import UR10_ROS_BASE
 
 HAVE_DATA = data_ipa.data_available()
 needs_data = pytest.mark.skipif(not HAVE_DATA, reason="ipa-robot-accuracy data not found "
-                                "(see robocal.data_ipa)")
+                                "(see robocal.data.ipa)")
 HEADER = ("Timestamp;Goal x;Goal y;Goal z;Goal roll;Goal pitch;Goal yaw;shoulder_pan_joint;"
           "shoulder_lift_joint;elbow_joint;wrist_1_joint;wrist_2_joint;wrist_3_joint;"
           "measurement_temperature;measurement_x;measurement_std_x;measurement_y;"
@@ -53,9 +53,9 @@ def test_synthetic_file_units_and_conventions(tmp_path):
 
 def test_intrinsic_xyz_is_rx_ry_rz():
     a = np.array([0.3, -0.7, 1.1])
-    Rx = robocal.rpy_to_rotation([a[0], 0, 0])
-    Ry = robocal.rpy_to_rotation([0, a[1], 0])
-    Rz = robocal.rpy_to_rotation([0, 0, a[2]])
+    Rx = robocal.kinematics.rpy_to_rotation([a[0], 0, 0])
+    Ry = robocal.kinematics.rpy_to_rotation([0, a[1], 0])
+    Rz = robocal.kinematics.rpy_to_rotation([0, 0, a[2]])
     np.testing.assert_allclose(data_ipa.intrinsic_xyz_to_rotation(a), Rx @ Ry @ Rz, atol=1e-15)
 
 
@@ -118,7 +118,7 @@ def test_real_row_counts_and_ranges(series):
     if d.position_std is not None:
         assert d.position_std.shape == (n, 3) and 0 < np.median(d.position_std) < 0.1  # mm
     assert 15 < d.temperature.min() and d.temperature.max() < 30                  # deg C
-    assert robocal.within_limits(ur10(), d.q).all()                               # +-2 pi
+    assert robocal.kinematics.within_limits(ur10(), d.q).all()                               # +-2 pi
     assert 1000 < np.abs(d.position).max() < 5000                                 # mm
     R = d.orientation
     np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape),

@@ -14,8 +14,8 @@ def robot():
 
 def test_samples_within_limits_and_box(robot):
     q = robocal.sample_joints(robot, 5000, rng=0)
-    assert q.shape == (5000, 6) and robocal.within_limits(robot, q).all()
-    robocal.check_limits(robot, q)
+    assert q.shape == (5000, 6) and robocal.kinematics.within_limits(robot, q).all()
+    robocal.kinematics.check_limits(robot, q)
     box = robot.limits.copy()
     box[1] = [-1.0, -0.5]
     box[4] = [0.3, 0.3]  # a fixed joint
@@ -31,7 +31,7 @@ def test_zero_errors_no_noise_identical(seed):
     r = robocal.kr6r900()
     data = robocal.make_dataset(r, r.with_errors(np.zeros((6, 4))), 20, rng=seed, noise=0.0)
     np.testing.assert_array_equal(data.ideal, data.measured)
-    assert robocal.within_limits(r, data.q).all()
+    assert robocal.kinematics.within_limits(r, data.q).all()
 
 
 def test_same_seed_same_numbers(robot):
@@ -48,7 +48,7 @@ def test_noise_level(robot):
     q = robocal.sample_joints(robot, 20000, rng=0)
     data = robocal.make_dataset(robot, robot, q, rng=1)
     noise = data.measured_position - data.ideal_position
-    assert np.std(noise) == pytest.approx(robocal.TRACKER_NOISE_MM, rel=0.03)
+    assert np.std(noise) == pytest.approx(robocal.data.TRACKER_NOISE_MM, rel=0.03)
     np.testing.assert_array_equal(data.measured[:, :3, :3], data.ideal[:, :3, :3])
     np.testing.assert_allclose(data.error, noise)
 
@@ -72,7 +72,7 @@ def test_errors_move_the_flange(robot):
 
 def test_splits(robot):
     data = robocal.make_dataset(robot, robot, 366, rng=0)
-    train, test = robocal.train_test_split(data, *robocal.PAPER_SPLIT, rng=1)
+    train, test = robocal.train_test_split(data, *robocal.data.PAPER_SPLIT, rng=1)
     assert (len(train), len(test)) == (315, 51)
     rows = {tuple(x) for x in train.q} | {tuple(x) for x in test.q}
     assert len(rows) == 366  # disjoint and complete
@@ -98,34 +98,34 @@ def test_bad_input(robot):
 def test_make_train_test_independent(robot):
     true = robot.with_errors(robocal.random_errors(robot, rng=0))
     for n_train in (10, 100, 1000):
-        train, test = robocal.make_train_test(robot, true, n_train, 500, rng=n_train)
+        train, test = robocal.data.make_train_test(robot, true, n_train, 500, rng=n_train)
         assert (len(train), len(test)) == (n_train, 500)
         assert not ({tuple(x) for x in train.q} & {tuple(x) for x in test.q})
-    a = robocal.make_train_test(robot, true, 10, 20, rng=1)
-    b = robocal.make_train_test(robot, true, 10, 20, rng=1)
+    a = robocal.data.make_train_test(robot, true, 10, 20, rng=1)
+    b = robocal.data.make_train_test(robot, true, 10, 20, rng=1)
     np.testing.assert_array_equal(a[1].measured, b[1].measured)
 
 
 # --------------------------------------------------------------------------- matched before-calibration error
 def test_error_measure_readings():
     d = np.array([[1.0, 2.0, 2.0], [0.0, 0.0, 3.0]])   # |d|^2 = 9, 9
-    assert robocal.error_measure(d, "per-axis mm^2") == pytest.approx(3.0)
-    assert robocal.error_measure(d, "per-pose mm^2") == pytest.approx(9.0)
-    assert robocal.error_measure(d, "RMS mm") == pytest.approx(3.0)
-    assert robocal.MSE_READINGS == robocal.paper.MSE_UNIT_READINGS
+    assert robocal.data.error_measure(d, "per-axis mm^2") == pytest.approx(3.0)
+    assert robocal.data.error_measure(d, "per-pose mm^2") == pytest.approx(9.0)
+    assert robocal.data.error_measure(d, "RMS mm") == pytest.approx(3.0)
+    assert robocal.data.MSE_READINGS == robocal.paper.MSE_UNIT_READINGS
     with pytest.raises(ValueError, match="reading"):
-        robocal.error_measure(d, "mm")
+        robocal.data.error_measure(d, "mm")
     with pytest.raises(ValueError, match="diff"):
-        robocal.error_measure(np.ones((2, 2)))
+        robocal.data.error_measure(np.ones((2, 2)))
 
 
-@pytest.mark.parametrize("reading", robocal.MSE_READINGS)
+@pytest.mark.parametrize("reading", robocal.data.MSE_READINGS)
 @pytest.mark.parametrize("n, before", [(10, 14.26), (100, 8.96)])
 def test_scaled_dataset_hits_the_before_value(robot, reading, n, before):
     errors = robocal.random_errors(robot, rng=3)
-    data, true, scale = robocal.make_scaled_dataset(robot, errors, n, before, reading, rng=4)
+    data, true, scale = robocal.data.make_scaled_dataset(robot, errors, n, before, reading, rng=4)
     assert len(data) == n and scale > 0
-    assert robocal.error_measure(data.error, reading) == pytest.approx(before, rel=1e-9)
+    assert robocal.data.error_measure(data.error, reading) == pytest.approx(before, rel=1e-9)
     # the true robot is the nominal one with the scaled table, and it made the data (up to the noise)
     np.testing.assert_allclose(true.mdh, robot.mdh + scale * errors, atol=1e-15)
     noise = data.measured_position - true.fk(data.q)[:, :3, 3]
@@ -136,22 +136,22 @@ def test_scaled_dataset_hits_the_before_value(robot, reading, n, before):
 def test_scaled_dataset_scale_one_is_make_dataset(robot):
     errors = robocal.random_errors(robot, rng=5)
     plain = robocal.make_dataset(robot, robot.with_errors(errors), 30, rng=6)
-    before = robocal.error_measure(plain.error)
-    data, _, scale = robocal.make_scaled_dataset(robot, errors, 30, before, rng=6)
+    before = robocal.data.error_measure(plain.error)
+    data, _, scale = robocal.data.make_scaled_dataset(robot, errors, 30, before, rng=6)
     assert scale == pytest.approx(1.0, rel=1e-9)
     np.testing.assert_allclose(data.measured, plain.measured, atol=1e-9)
     np.testing.assert_array_equal(data.q, plain.q)
     # larger before -> larger scale, same seed -> same numbers
-    _, _, s2 = robocal.make_scaled_dataset(robot, errors, 30, 4 * before, rng=6)
-    _, _, s3 = robocal.make_scaled_dataset(robot, errors, 30, 4 * before, rng=6)
+    _, _, s2 = robocal.data.make_scaled_dataset(robot, errors, 30, 4 * before, rng=6)
+    _, _, s3 = robocal.data.make_scaled_dataset(robot, errors, 30, 4 * before, rng=6)
     assert s2 > 1.5 and s2 == s3
 
 
 def test_scaled_dataset_rejects_unreachable(robot):
     errors = robocal.random_errors(robot, rng=7)
     with pytest.raises(ValueError, match="before"):   # below what 0.018 mm noise alone gives
-        robocal.make_scaled_dataset(robot, errors, 20, 1e-6, rng=0)
+        robocal.data.make_scaled_dataset(robot, errors, 20, 1e-6, rng=0)
     with pytest.raises(ValueError, match="errors"):
-        robocal.make_scaled_dataset(robot, np.zeros((6, 4)), 20, 1.0, rng=0)
-    data, _, _ = robocal.make_scaled_dataset(robot, errors, 20, 1e-6, rng=0, noise=0.0)
-    assert robocal.error_measure(data.error) == pytest.approx(1e-6, rel=1e-9)
+        robocal.data.make_scaled_dataset(robot, np.zeros((6, 4)), 20, 1.0, rng=0)
+    data, _, _ = robocal.data.make_scaled_dataset(robot, errors, 20, 1e-6, rng=0, noise=0.0)
+    assert robocal.data.error_measure(data.error) == pytest.approx(1e-6, rel=1e-9)

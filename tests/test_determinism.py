@@ -53,15 +53,15 @@ def assert_same_and_seeded(make):
     lambda s: robocal.random_errors(ROBOT, rng=s, distribution="uniform"),
     lambda s: robocal.make_dataset(ROBOT, TRUE, 5, rng=s),
     lambda s: robocal.make_dataset(ROBOT, TRUE, Q[:5], rng=s),        # noise only
-    lambda s: robocal.make_train_test(ROBOT, TRUE, 4, 3, rng=s),
+    lambda s: robocal.data.make_train_test(ROBOT, TRUE, 4, 3, rng=s),
     lambda s: robocal.measure(TRUE, Q[:5], rng=s),
     lambda s: robocal.train_test_split(robocal.make_dataset(ROBOT, TRUE, 9, rng=0), 5, rng=s),
-    lambda s: robocal.random_linear_robot(3, rng=s),
-    lambda s: robocal.random_articulated_robot(3, rng=s),
-    lambda s: robocal.linear_data(3, 6, rng=s),
-    lambda s: robocal.articulated_data(3, 6, rng=s),
-    lambda s: robocal.sample_data(robocal.random_articulated_robot(2, rng=0), 6, rng=s),
-    lambda s: robocal.split_validation(np.arange(20.0)[:, None], np.arange(20.0)[:, None],
+    lambda s: robocal.kinematics.random_linear_robot(3, rng=s),
+    lambda s: robocal.kinematics.random_articulated_robot(3, rng=s),
+    lambda s: robocal.kinematics.linear_data(3, 6, rng=s),
+    lambda s: robocal.kinematics.articulated_data(3, 6, rng=s),
+    lambda s: robocal.kinematics.sample_data(robocal.kinematics.random_articulated_robot(2, rng=0), 6, rng=s),
+    lambda s: robocal.nn.split_validation(np.arange(20.0)[:, None], np.arange(20.0)[:, None],
                                        0.25, rng=s),
 ], ids=["sample_joints", "sample_joints_box", "random_errors", "random_errors_uniform",
         "make_dataset", "make_dataset_given_q", "make_train_test", "measure", "train_test_split",
@@ -123,7 +123,7 @@ def test_cross_validated_methods_repeat_with_the_seed(method):
 def test_every_random_calibration_method_is_covered():
     deterministic = {"lm", "frames"}     # least squares: no rng at all
     assert set(CALIBRATIONS) | set(SELECTIONS) | deterministic == \
-        set(robocal.CALIBRATION_METHODS)
+        set(robocal.METHODS)
 
 
 @pytest.mark.parametrize("method", ["lm", "frames"])
@@ -150,13 +150,13 @@ def test_torch_generator_repeats_with_the_seed():
     import torch
 
     def make(seed):
-        return torch.rand(5, generator=robocal.torch_generator(seed)).numpy()
+        return torch.rand(5, generator=robocal.nn.torch_generator(seed)).numpy()
     assert_same_and_seeded(make)
 
 
 def test_train_batched_repeats_with_the_seed():
     def make(seed):
-        nets = robocal.train_batched(X, Y, TINY_NET, rng=seed, n_members=2)
+        nets = robocal.nn.train_batched(X, Y, TINY_NET, rng=seed, n_members=2)
         return nets.predict(X)
     assert_same_and_seeded(make)
 

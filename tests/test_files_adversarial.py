@@ -22,8 +22,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import robocal
-from robocal import FileFormatError, data_ipa
+from robocal import FileFormatError
 from robocal.cli import main
+from robocal.data import ipa as data_ipa
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOT = robocal.kr6r900()
@@ -181,7 +182,7 @@ READERS = {
     "csv": ("m.csv", lambda f: robocal.read_measurements(f, "rad")),
     "ipa": (data_ipa.SERIES_FILES["D"], lambda f: robocal.load_ipa(f.parents[1], "D")),
     "result": ("r.json", robocal.load_result),
-    "toml": ("robot.toml", robocal.read_robot_file),
+    "toml": ("robot.toml", robocal.kinematics.read_robot_file),
     "urdf": ("robot.urdf", robocal.from_urdf),
 }
 
@@ -223,7 +224,7 @@ def test_a_bom_and_crlf_read_the_same(tmp_path, kind):
     f.write_bytes(b"\xef\xbb\xbf" + data.replace(b"\r\n", b"\n").replace(b"\n", b"\r\n"))
     after = _read(kind, f)
     if kind == "result":
-        assert json.dumps(robocal.io.encode(before)) == json.dumps(robocal.io.encode(after))
+        assert json.dumps(robocal.calibration.persistence.encode(before)) == json.dumps(robocal.calibration.persistence.encode(after))
     else:
         np.testing.assert_array_equal(getattr(before, "q", getattr(before, "mdh", None)),
                                       getattr(after, "q", getattr(after, "mdh", None)))
@@ -319,7 +320,7 @@ TAMPER = [
     (("result", "__dataclass__"), "robocal.cli.main", r"not a robocal dataclass"),
     (("result",), KeyError, r"field result\): missing"),
     (("version",), "1", r"field version\): expected a version number"),
-    (("version",), 2, r"field version\).*newer robocal"),
+    (("version",), 3, r"field version\).*newer robocal"),
     (("summary",), [1], r"field summary\): expected a dict"),
     (("format",), "other", r"field format\).*format 'robocal.calibration_result' expected"),
 ]
@@ -463,7 +464,7 @@ def test_files_get_the_usual_mode(tmp_path, saved):
         robocal.save_result(saved[0], f, overwrite=True)
         assert stat.S_IMODE(f.stat().st_mode) == 0o600
         os.umask(0o077)
-        h = robocal.io.atomic_write(tmp_path / "x.txt", "x")
+        h = robocal.filecheck.atomic_write(tmp_path / "x.txt", "x")
         assert stat.S_IMODE(h.stat().st_mode) == 0o600
     finally:
         os.umask(old)
@@ -475,7 +476,7 @@ def test_nothing_saved_is_lost_on_a_failed_save(tmp_path, saved):
     with pytest.raises(FileExistsError):
         robocal.save_result(saved[0], f)
     with pytest.raises(ValueError):
-        robocal.save_result(robocal.io.Measurements(np.zeros((1, 6)), np.zeros((1, 3)),
+        robocal.save_result(robocal.Measurements(np.zeros((1, 6)), np.zeros((1, 3)),
                                                     object()), f, overwrite=True)
     assert f.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
@@ -568,7 +569,7 @@ def test_the_fuzz_oracle_catches_bad_readers(fuzz, tmp_path, monkeypatch):
 
     def partial(kind, p):
         m = real(kind, p)
-        return robocal.io.Measurements(m.q[:-1], m.position[:-1], p)
+        return robocal.Measurements(m.q[:-1], m.position[:-1], p)
     monkeypatch.setattr(fuzz, "read", partial)
     assert fuzz.check(kind, target, data, data, "crlf", True, ref)[0] == "BAD"
     assert fuzz.check(kind, target, data, data.replace(b"0.", b"1.", 1), "flip", False,
@@ -588,6 +589,8 @@ def test_the_fuzz_oracle_catches_bad_readers(fuzz, tmp_path, monkeypatch):
 def test_docstring_examples():
     import doctest
 
-    from robocal import filecheck, io, robot_file, urdf
+    from robocal import filecheck
+    from robocal.calibration import persistence as io
+    from robocal.kinematics import robot_file, urdf
     for module in (filecheck, io, data_ipa, robot_file, urdf):
         assert doctest.testmod(module).failed == 0, module.__name__

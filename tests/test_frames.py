@@ -6,9 +6,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import robocal
-from robocal import frames as F
+from robocal import ur10
+from robocal.calibration import frames as F
 from robocal.calibration import make_problem
-from robocal.ur import ur10
 
 TRUE_TOOL = np.array([1.5, -2.0, 109.0])
 
@@ -109,7 +109,7 @@ def test_fit_frames_registry_signature_and_apply():
     fit = F.fit_frames(problem, None)
     assert fit.errors.shape == (6, 4) and not fit.errors.any()
     assert fit.parameters == F.FRAME_PARAMETERS
-    framed = robocal.apply_frames(r, fit.info["base"], fit.info["tool"])
+    framed = robocal.calibration.apply_frames(r, fit.info["base"], fit.info["tool"])
     np.testing.assert_allclose(framed.fk(q)[:, :3, 3], m, atol=1e-8)
     assert fit.history["train_mse"][-1] < 1e-16 and fit.history["val_mse"][-1] < 1e-16
 

@@ -279,7 +279,7 @@ def test_evolve_paper_operator_order(monkeypatch):
         def wrapper(*args, _f=original, _label=label, **kwargs):
             calls.append(_label)
             return _f(*args, **kwargs)
-        monkeypatch.setattr(ga, name, wrapper)
+        monkeypatch.setattr(ga.algorithm, name, wrapper)   # where evolve_paper looks them up
     ga.evolve_paper(shifted_sphere(0.003), 4, rng=0, generations=5)
     assert len(calls) == 15
     assert tuple(calls[:3]) == paper.GA_OPERATOR_ORDER == ("selection", "mutation", "recombination")
@@ -306,13 +306,14 @@ def test_evolve_paper_has_no_elitism_and_a_fixed_step():
 
 def test_evolve_paper_needs_no_jacobian(monkeypatch):
     import robocal
-    from robocal import calibration_methods, identify
+    from robocal.calibration import identification, problem
+    from robocal.kinematics import jacobians
 
     def forbidden(*args, **kwargs):
         raise AssertionError("the paper's GA must not use the identification Jacobian")
-    monkeypatch.setattr(identify, "position_jacobian", forbidden)
-    monkeypatch.setattr(calibration_methods, "position_jacobian", forbidden)
-    monkeypatch.setattr(robocal, "position_jacobian", forbidden)
+    for module in (jacobians, identification, problem, robocal.kinematics):
+        if hasattr(module, "position_jacobian"):
+            monkeypatch.setattr(module, "position_jacobian", forbidden)
     robot = robocal.kr6r900()
     errors = np.random.default_rng(5).uniform(1e-8, 1e-2, (6, 4))
     q = robocal.sample_joints(robot, 20, rng=1)
@@ -321,7 +322,7 @@ def test_evolve_paper_needs_no_jacobian(monkeypatch):
 
     def evaluate(genes):
         seen.append(genes.shape)
-        pos = robocal.fk_tables_positions(robot, robot.mdh + genes.reshape(-1, 6, 4), q)
+        pos = robocal.kinematics.fk_tables_positions(robot, robot.mdh + genes.reshape(-1, 6, 4), q)
         return np.mean((pos - target) ** 2, axis=(1, 2))
     res = ga.evolve_paper(evaluate, 24, rng=0, generations=150, sigma=1e-4)
     assert set(seen) == {(30, 24)}           # raw genes: the 24 table errors, whole populations

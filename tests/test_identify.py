@@ -29,7 +29,7 @@ def finite_difference(robot, q, point=np.zeros(3), eps=1e-6):
 
 @pytest.mark.parametrize("point", [None, (10.0, -20.0, 30.0)])
 def test_analytic_equals_finite_difference(robot, q, point):
-    J = robocal.position_jacobian(robot, q, point=point)
+    J = robocal.kinematics.position_jacobian(robot, q, point=point)
     assert J.shape == (60, 3, 24)
     fd = finite_difference(robot, q, np.zeros(3) if point is None else np.array(point))
     np.testing.assert_allclose(J, fd, atol=1e-5, rtol=1e-6)
@@ -37,7 +37,7 @@ def test_analytic_equals_finite_difference(robot, q, point):
 
 def test_jacobian_on_erroneous_robot(robot, q):
     bad = robot.with_errors(robocal.random_errors(robot, rng=1, angle=0.01, length=2.0))
-    np.testing.assert_allclose(robocal.position_jacobian(bad, q[:10]),
+    np.testing.assert_allclose(robocal.kinematics.position_jacobian(bad, q[:10]),
                                finite_difference(bad, q[:10]), atol=1e-5, rtol=1e-6)
 
 
@@ -57,7 +57,7 @@ def test_kr6_rank_and_null_directions(robot, q):
 
 def test_null_directions_leave_positions_unchanged(robot, q):
     ident = robocal.identifiability(robot, q)
-    J = robocal.position_jacobian(robot, q).reshape(-1, 24)
+    J = robocal.kinematics.position_jacobian(robot, q).reshape(-1, 24)
     for d in ident.null_directions:
         v = np.array([d.get(n, 0.0) for n in ident.names])
         assert np.abs(J @ v).max() < 1e-9
@@ -69,8 +69,8 @@ def test_null_directions_leave_positions_unchanged(robot, q):
 
 def test_equivalent_and_projected_errors_same_effect(robot, q):
     ident = robocal.identifiability(robot, q)
-    e = robocal.flatten_errors(robocal.random_errors(robot, rng=3))
-    J = robocal.position_jacobian(robot, q).reshape(-1, 24)
+    e = robocal.kinematics.flatten_errors(robocal.random_errors(robot, rng=3))
+    J = robocal.kinematics.position_jacobian(robot, q).reshape(-1, 24)
     eq, pr = ident.equivalent(e), ident.project(e)
     assert np.all(eq[~ident.free] == 0)
     np.testing.assert_allclose(J @ eq, J @ e, atol=1e-9)
@@ -91,6 +91,6 @@ def test_measured_point_changes_null_set(robot, q):
 
 def test_bad_input(robot):
     with pytest.raises(ValueError, match="q"):
-        robocal.position_jacobian(robot, np.zeros((3, 5)))
+        robocal.kinematics.position_jacobian(robot, np.zeros((3, 5)))
     with pytest.raises(ValueError, match="point"):
-        robocal.position_jacobian(robot, np.zeros((3, 6)), point=(1.0, 2.0))
+        robocal.kinematics.position_jacobian(robot, np.zeros((3, 6)), point=(1.0, 2.0))

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import io as rio
-from robocal.calibration import make_problem
-from robocal.frames import fit_frames
+from robocal.calibration import fit_frames, make_problem
+from robocal.calibration import persistence as rio
 
 
 def poses(n=5, seed=0):
@@ -135,19 +134,19 @@ def test_frames_result_keeps_uncertainties(tmp_path):
     q = np.random.default_rng(0).uniform(-3, 3, (60, 6))
     B = np.eye(4)
     B[:3, 3] = [2000.0, 500.0, -300.0]
-    m = robocal.probe_positions(r.fk(q), B, [0, 0, 100.0])
+    m = robocal.calibration.probe_positions(r.fk(q), B, [0, 0, 100.0])
     m = m + np.random.default_rng(1).normal(0, 0.01, m.shape)
     fit = fit_frames(make_problem(r, q, m), None)
-    from robocal.calibration import CalibrationResult
+    from robocal import CalibrationResult
     res = CalibrationResult("frames", r, r, fit.errors, fit.history, 0.1,
                             robocal.identifiability(r, q), fit.parameters, fit.info)
     f = robocal.save_result(res, tmp_path / "frames.json")
     s = json.loads(f.read_text())["summary"]
-    assert set(s["uncertainties_rad_mm"]) == set(robocal.frames.FRAME_PARAMETERS)
+    assert set(s["uncertainties_rad_mm"]) == set(robocal.calibration.frames.FRAME_PARAMETERS)
     np.testing.assert_allclose(s["tool_mm"], fit.info["tool"])
     back = robocal.load_result(f)
     assert_same(res, back)
-    assert isinstance(back.info["frames"], robocal.FrameFit)
+    assert isinstance(back.info["frames"], robocal.calibration.FrameFit)
 
 
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
@@ -158,7 +157,7 @@ def test_network_results_round_trip(tmp_path, dtype):
     q = robocal.sample_joints(r, 300, rng=2)
     c = np.zeros((6, 4, 2))
     c[1, 2, 0] = 3e-4                                          # a joint map to find
-    m = robocal.JointMap(c).predict(true, q)
+    m = robocal.calibration.JointMap(c).predict(true, q)
     fast = dict(epochs=3, hidden=(8, 8), dtype=dtype)
     for method in ("nn", "hybrid"):
         res = robocal.calibrate(r, q, m, method=method, rng=0, **fast)
@@ -169,7 +168,7 @@ def test_network_results_round_trip(tmp_path, dtype):
         s = json.loads(f.read_text())["summary"]
         assert s["method"] == method
     assert s["joint_map_harmonics"] == res.info["harmonics"] > 0
-    assert set(s["errors_rad_mm"]) == set(robocal.error_names(6))   # the hybrid's LM step
+    assert set(s["errors_rad_mm"]) == set(robocal.kinematics.error_names(6))   # the hybrid's LM step
 
 
 def test_unsupported_torch_layers_are_named():
@@ -224,7 +223,7 @@ def _cv_result():
     q = robocal.sample_joints(r, 80, rng=2)
     c = np.zeros((6, 2, 2))
     c[1, 1, 0] = 2e-3
-    m = robocal.JointMap(c).predict(true, q) + np.random.default_rng(3).normal(0, 0.01, (80, 3))
+    m = robocal.calibration.JointMap(c).predict(true, q) + np.random.default_rng(3).normal(0, 0.01, (80, 3))
     res = robocal.calibrate(r, q[:60], m[:60], method="hybrid_cv", rng=0, harmonics=[2],
                             networks=((4,),), epochs=3, prior="none", q_val=q[60:],
                             measured_val=m[60:])
@@ -266,7 +265,7 @@ def test_hybrid_cv_result_round_trip(tmp_path):
     np.testing.assert_array_equal(back.predict(q), res.predict(q))
     np.testing.assert_array_equal(back.compensate(q[:5]), res.compensate(q[:5]))
     # with a network on top (built by hand: the tiny network above is not chosen)
-    from robocal.calibration_hybrid_cv import NetworkChoice
+    from robocal.calibration import NetworkChoice
     net = robocal.calibrate(res.robot, q[:60], res.predict(q[:60]) + 0.1, method="nn", rng=0,
                             epochs=2, hidden=(4,), target="residual")
     nc = res.network_choice

@@ -85,7 +85,7 @@ def test_fk_tables_equals_with_errors(robot):
     rng = np.random.default_rng(2)
     errors = np.stack([robocal.random_errors(robot, rng) for _ in range(5)])
     q = robocal.sample_joints(robot, 7, rng)
-    out = robocal.fk_tables(robot, robot.mdh + errors, q)
+    out = robocal.kinematics.fk_tables(robot, robot.mdh + errors, q)
     assert out.shape == (5, 7, 4, 4)
     for p in range(5):
         np.testing.assert_allclose(out[p], robot.with_errors(errors[p]).fk(q), atol=1e-12)
@@ -94,7 +94,7 @@ def test_fk_tables_equals_with_errors(robot):
 
 def test_joint_frames_and_mdh_transform(robot):
     q = np.random.default_rng(4).uniform(-2, 2, size=(10, 6))
-    F = robocal.joint_frames(robot, q)
+    F = robocal.kinematics.joint_frames(robot, q)
     assert F.shape == (10, 8, 4, 4)
     np.testing.assert_allclose(F[:, -1], robot.fk(q), atol=1e-12)
     # Eq. 5 as a product of the four elementary transforms
@@ -106,7 +106,7 @@ def test_joint_frames_and_mdh_transform(robot):
 
 
 def test_skeleton_at_zero(robot):
-    pts = robocal.skeleton_points(robot, np.zeros(6))
+    pts = robocal.kinematics.skeleton_points(robot, np.zeros(6))
     assert pts.shape == (14, 3)
     np.testing.assert_allclose(pts[-1], [980, 0, 435], atol=1e-9)
     # the 35 mm offset then the 420 mm forearm
@@ -144,22 +144,22 @@ def test_pose_round_trip_from_fk(q):
 
 def test_euler_convention():
     roll, pitch, yaw = 0.2, -0.3, 0.4
-    R = robocal.rpy_to_rotation([roll, pitch, yaw])
+    R = robocal.kinematics.rpy_to_rotation([roll, pitch, yaw])
     expected = (axis_angle((0, 0, 1), yaw) @ axis_angle((0, 1, 0), pitch)
                 @ axis_angle((1, 0, 0), roll))[:3, :3]
     np.testing.assert_allclose(R, expected, atol=1e-12)
-    lock = robocal.rpy_to_rotation([0.0, np.pi / 2, 0.5])
-    np.testing.assert_allclose(robocal.rpy_to_rotation(robocal.rotation_to_rpy(lock)), lock,
+    lock = robocal.kinematics.rpy_to_rotation([0.0, np.pi / 2, 0.5])
+    np.testing.assert_allclose(robocal.kinematics.rpy_to_rotation(robocal.kinematics.rotation_to_rpy(lock)), lock,
                                atol=1e-9)
 
 
 def test_error_names_and_flattening(robot):
-    names = robocal.error_names(6)
+    names = robocal.kinematics.error_names(6)
     assert names[:5] == ["dalpha1", "da1", "dtheta1", "dd1", "dalpha2"] and len(names) == 24
     e = robocal.random_errors(robot, rng=0)
-    flat = robocal.flatten_errors(e)
+    flat = robocal.kinematics.flatten_errors(e)
     assert flat[names.index("dd2")] == e[1, 3]
-    np.testing.assert_array_equal(robocal.unflatten_errors(flat), e)
+    np.testing.assert_array_equal(robocal.kinematics.unflatten_errors(flat), e)
     np.testing.assert_array_equal(robot.with_errors(flat).mdh, robot.mdh + e)
 
 
@@ -183,9 +183,9 @@ def test_bad_joint_input(robot):
     with pytest.raises(ValueError, match=r"rows \[2, 3\]"):
         robot.fk(q)
     with pytest.raises(ValueError, match="tables"):
-        robocal.fk_tables(robot, np.zeros((2, 5, 4)), np.zeros((3, 6)))
+        robocal.kinematics.fk_tables(robot, np.zeros((2, 5, 4)), np.zeros((3, 6)))
     with pytest.raises(ValueError, match="tables"):
-        robocal.fk_tables(robot, robot.mdh, np.zeros((3, 6)))
+        robocal.kinematics.fk_tables(robot, robot.mdh, np.zeros((3, 6)))
     with pytest.raises(ValueError, match="errors"):
         robot.with_errors(np.zeros((6, 3)))
     with pytest.raises(ValueError, match="mdh"):
@@ -199,9 +199,9 @@ def test_limits_documented_choice(robot):
     q[1, 1] = robocal.deg2rad(60)  # joint 2 above its +45 deg limit
     T = robot.fk(q)  # fk computes anyway
     assert np.isfinite(T).all()
-    np.testing.assert_array_equal(robocal.within_limits(robot, q), [True, False, True])
+    np.testing.assert_array_equal(robocal.kinematics.within_limits(robot, q), [True, False, True])
     with pytest.raises(ValueError, match=r"rows \[1\]"):
-        robocal.check_limits(robot, q)
+        robocal.kinematics.check_limits(robot, q)
     np.testing.assert_allclose(robot.limits[1], robocal.deg2rad([-190, 45]))
 
 
@@ -209,14 +209,14 @@ def test_fk_tables_positions_and_out_buffer(robot):
     rng = np.random.default_rng(8)
     tables = robot.mdh + np.stack([robocal.random_errors(robot, rng) for _ in range(3)])
     q = robocal.sample_joints(robot, 9, rng)
-    full = robocal.fk_tables(robot, tables, q)
-    np.testing.assert_allclose(robocal.fk_tables_positions(robot, tables, q), full[..., :3, 3],
+    full = robocal.kinematics.fk_tables(robot, tables, q)
+    np.testing.assert_allclose(robocal.kinematics.fk_tables_positions(robot, tables, q), full[..., :3, 3],
                                atol=1e-12)
     buf = np.empty((3, 9, 4, 4))
-    assert robocal.fk_tables(robot, tables, q, out=buf) is buf
+    assert robocal.kinematics.fk_tables(robot, tables, q, out=buf) is buf
     np.testing.assert_array_equal(buf, full)
     with pytest.raises(ValueError, match="out"):
-        robocal.fk_tables(robot, tables, q, out=np.empty((3, 9, 3)))
+        robocal.kinematics.fk_tables(robot, tables, q, out=np.empty((3, 9, 3)))
 
 
 def test_general_base_and_flange():
@@ -228,13 +228,16 @@ def test_general_base_and_flange():
     q = robocal.sample_joints(r, 5, rng=0)
     np.testing.assert_allclose(other.fk(q), base @ r.fk(q) @ np.linalg.inv(r.flange) @ flange,
                                atol=1e-9)
-    np.testing.assert_allclose(robocal.joint_frames(other, q)[:, -1], other.fk(q), atol=1e-9)
+    np.testing.assert_allclose(robocal.kinematics.joint_frames(other, q)[:, -1], other.fk(q), atol=1e-9)
 
 
 def test_docstring_examples():
     import doctest
 
-    from robocal import dataset, identify, kinematics, poses
+    from robocal.calibration import identification as identify
+    from robocal.data import simulation as dataset
+    from robocal.kinematics import rotations as poses
+    from robocal.kinematics import serial as kinematics
     for module in (kinematics, poses, dataset, identify):
         assert doctest.testmod(module).failed == 0
 
@@ -244,11 +247,11 @@ def test_fk_tables_many_blocks(robot):
     rng = np.random.default_rng(9)
     tables = robot.mdh + rng.normal(scale=1e-3, size=(100, 6, 4))
     q = robocal.sample_joints(robot, 300, rng)
-    out = robocal.fk_tables(robot, tables, q)
+    out = robocal.kinematics.fk_tables(robot, tables, q)
     for p in (0, 53, 54, 99):
         np.testing.assert_allclose(out[p], robot.with_errors(tables[p] - robot.mdh).fk(q), atol=1e-10)
     q_long = robocal.sample_joints(robot, 20_000, rng)
-    out = robocal.fk_tables_positions(robot, tables[:2], q_long)
+    out = robocal.kinematics.fk_tables_positions(robot, tables[:2], q_long)
     for p in (0, 1):
         np.testing.assert_allclose(out[p], robot.with_errors(tables[p] - robot.mdh).fk(q_long)[:, :3, 3],
                                    atol=1e-10)

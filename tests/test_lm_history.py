@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import data_ipa
+from robocal.data import ipa as data_ipa
 
 ROBOT = robocal.kr6r900()
 HAVE_DATA = data_ipa.data_available()
@@ -31,7 +31,7 @@ def test_refine_must_be_a_count(refine):
         robocal.calibrate(ROBOT, data.q, data.measured_position, refine=refine)
 
 
-@pytest.mark.skipif(not HAVE_DATA, reason="ipa-robot-accuracy data not found (see robocal.data_ipa)")
+@pytest.mark.skipif(not HAVE_DATA, reason="ipa-robot-accuracy data not found (see robocal.data.ipa)")
 @pytest.mark.parametrize("series", ["B", "C", "D"])
 @pytest.mark.parametrize("n", [50, 120, 300])
 def test_real_subsets_report_their_own_fit(series, n):

@@ -5,8 +5,8 @@ assertions are the trends the chapter's text states, with tolerances.
 """
 import numpy as np
 import pytest
-
 from nbtools import run_notebook
+
 from robocal import paper
 
 

@@ -1,6 +1,5 @@
 """Chapter 2 (the KR6 R900 model) executes and publishes the key numbers."""
 import pytest
-
 from nbtools import run_notebook
 
 
@@ -35,7 +34,7 @@ def test_error_distribution(glued):
 
 @pytest.mark.notebook
 def test_eq5_sign_typo(glued):
-    # the paper's Eq. 5 as printed is no rotation; with the signs corrected it is robocal.mdh_transform
+    # the paper's Eq. 5 as printed is no rotation; with the signs corrected it is robocal.kinematics.mdh_transform
     assert glued["kr6_eq5_printed_orthogonality"] > 0.1
     assert glued["kr6_eq5_printed_vs_mdh"] > 1.0
     assert glued["kr6_eq5_corrected_vs_mdh"] < 1e-9

@@ -1,7 +1,7 @@
 """Chapter 3 (GA calibration, the paper's Table 1 and Fig. 5) executes and publishes its numbers."""
 import pytest
-
 from nbtools import run_notebook
+
 from robocal import paper
 
 PAPER_MSE = dict(paper.TABLE1_AFTER)  # Table 1, read as per-axis mm^2

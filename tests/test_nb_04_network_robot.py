@@ -2,8 +2,8 @@
 import math
 
 import pytest
-
 from nbtools import run_notebook
+
 from robocal import paper
 
 SETTINGS = ("box", "full")

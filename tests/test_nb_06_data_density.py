@@ -3,10 +3,10 @@ against the uncorrected baseline, with the paper's claim tested per volume (quic
 import math
 
 import pytest
-
 from nbtools import run_notebook
+
 from robocal import paper
-from robocal.nn import STOP_REASONS
+from robocal.nn.mlp import STOP_REASONS
 
 
 @pytest.fixture(scope="module")

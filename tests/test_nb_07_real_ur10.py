@@ -8,11 +8,10 @@ import math
 import nbformat
 import numpy as np
 import pytest
-
 from nbtools import BOOK, prose_keys, run_notebook, skip_without_data
+
 import robocal
 from robocal import paper
-
 
 
 @pytest.fixture(scope="module")

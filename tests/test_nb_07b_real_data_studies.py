@@ -5,8 +5,8 @@ run and publish every number its prose shows, as "nan".
 """
 
 import pytest
-
 from nbtools import prose_keys, run_notebook, skip_without_data
+
 import robocal
 from robocal import paper
 
@@ -51,8 +51,8 @@ def test_density_trends(glued):
     sizes = glued["b7_density_sizes"]
     frames, lm = glued["b7_curve_frames_mean"], glued["b7_curve_lm_mean"]
     maps = glued["b7_curve_maps_mean"]
-    assert all(l < 0.7 * f for l, f in zip(lm[1:], frames[1:]))       # geometry pays at once
-    assert all(m <= l + 1e-9 for m, l in zip(maps, lm))                # maps never hurt here
+    assert all(g < 0.7 * f for g, f in zip(lm[1:], frames[1:]))       # geometry pays at once
+    assert all(m <= g + 1e-9 for m, g in zip(maps, lm))                # maps never hurt here
     assert maps[-1] < 0.5 * lm[-1]                                     # with data, they pay
     assert lm[-1] < lm[0] and maps[-1] < maps[0]
     p90 = glued["b7_curve_maps_p90"]

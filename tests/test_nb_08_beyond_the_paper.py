@@ -1,6 +1,5 @@
 """Chapter 8 (beyond the paper) executes and publishes its key numbers."""
 import pytest
-
 from nbtools import run_notebook
 
 STOPS = ("plateau", "max_epochs")

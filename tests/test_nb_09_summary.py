@@ -10,8 +10,8 @@ import re
 
 import nbformat
 import pytest
-
 from nbtools import BOOK, run_notebook
+
 from robocal import paper
 
 ROLE = re.compile(r"\{glue:(?:text|md)\}`(?:([A-Za-z0-9_.-]+\.ipynb)::)?([A-Za-z0-9_]+)(?::[^`]*)?`")

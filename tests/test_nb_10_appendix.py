@@ -7,13 +7,12 @@ race histories behave, and that every pytest node id the page cites exists.
 import ast
 import math
 import re
-from pathlib import Path
 
 import nbformat
 import pytest
+from nbtools import BOOK, ROOT, run_notebook
 
 import robocal.bench as bench
-from nbtools import BOOK, ROOT, run_notebook
 
 PAGE = BOOK / "10_appendix.ipynb"
 NODE_ID = re.compile(r"\b(tests/[\w/]+\.py)((?:::\w+)+)")

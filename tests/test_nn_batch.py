@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 import torch
 
-from robocal import nn as N
-from robocal import nn_batch as NB
+from robocal.nn import batched as NB
+from robocal.nn import mlp as N
 
 BASE = N.NetworkConfig(hidden=(12, 12), epochs=4, batch_size=16, learning_rate=1e-2,
                        decay_steps=7, decay_rate=0.8)

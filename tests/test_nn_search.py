@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robocal import nn as N
-from robocal import nn_search as S
+from robocal.nn import search as S
 
 SPACE = S.SearchSpace()
 TINY = S.SearchSpace(layers=(1, 2), neurons=(2, 8), epochs=(4, 30), batch_sizes=(8, 16),

@@ -3,9 +3,17 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import (backlash_offsets, backlash_play, compliance_offsets, effective_joints,
-                     gravity_torques, make_compliant_dataset, make_trajectories, motion_signs,
-                     random_walk)
+from robocal.data import (
+    backlash_offsets,
+    backlash_play,
+    compliance_offsets,
+    effective_joints,
+    gravity_torques,
+    make_compliant_dataset,
+    make_trajectories,
+    motion_signs,
+    random_walk,
+)
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=3))
@@ -72,12 +80,12 @@ def test_backlash_moves_the_joints_by_the_play_state():
 
 
 def test_gravity_torque_is_minus_the_potential_gradient():
-    masses = np.array(robocal.KR6_MASSES)
+    masses = np.array(robocal.data.KR6_MASSES)
     q = robocal.sample_joints(ROBOT, 4, rng=7)
 
     def potential(q):  # J, positions mm -> m
-        p = robocal.joint_frames(ROBOT, q)[..., 1:, :3, 3] / 1000.0
-        return (masses * robocal.GRAVITY * p[..., 2]).sum(-1)
+        p = robocal.kinematics.joint_frames(ROBOT, q)[..., 1:, :3, 3] / 1000.0
+        return (masses * robocal.data.GRAVITY * p[..., 2]).sum(-1)
 
     tau_q = ROBOT.joint_sign * gravity_torques(ROBOT, q)   # torque in controller joints
     for j in range(6):

@@ -1,6 +1,5 @@
 """Every book notebook: one parameters cell, declared quick parameters, no stored outputs."""
 import pytest
-
 from nbtools import all_notebooks, quick_parameters, stored_clean
 
 NOTEBOOKS = all_notebooks()

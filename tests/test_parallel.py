@@ -10,7 +10,7 @@ import torch
 
 import robocal
 from robocal import nn as N
-from robocal import nn_search as S
+from robocal.nn import search as S
 from robocal.parallel import TaskError, run_tasks, sweep, task_seeds
 
 TINY = S.SearchSpace(layers=(1, 2), neurons=(2, 8), epochs=(4, 30), batch_sizes=(8, 16),
@@ -101,10 +101,10 @@ def test_sweep_seeds_are_drawn_up_front():
 def _density(executor=None):
     robot = robocal.kr6r900()
     true = robot.with_errors(robocal.random_errors(robot, rng=0))
-    sets = [robocal.make_train_test(robot, true, 30, 15, rng=s) for s in (1, 2)]
-    configs = [robocal.nn.LBFGS_CONFIG.replace(hidden=(4,), epochs=6, patience=2),
-               robocal.nn.LBFGS_CONFIG.replace(hidden=(3, 3), activation="relu", epochs=6, patience=2)]
-    return sets, configs, robocal.density_study([s[0] for s in sets], [s[1] for s in sets], configs,
+    sets = [robocal.data.make_train_test(robot, true, 30, 15, rng=s) for s in (1, 2)]
+    configs = [robocal.nn.mlp.LBFGS_CONFIG.replace(hidden=(4,), epochs=6, patience=2),
+               robocal.nn.mlp.LBFGS_CONFIG.replace(hidden=(3, 3), activation="relu", epochs=6, patience=2)]
+    return sets, configs, robocal.studies.density_study([s[0] for s in sets], [s[1] for s in sets], configs,
                                                 [12, 30], rng=9, executor=executor)
 
 

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from robocal import planar as P
+from robocal.kinematics import planar as P
 
 PI = np.pi
 

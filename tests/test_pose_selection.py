@@ -3,13 +3,13 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal.pose_selection import observability, select_poses
+from robocal.calibration import observability, select_poses
 
 ROBOT = robocal.kr6r900()
 CAND = robocal.sample_joints(ROBOT, 600, rng=0)
 FREE = robocal.identifiability(ROBOT, CAND).free
 # the column scales the selection uses: unit norms over the candidates
-_J = robocal.position_jacobian(ROBOT, CAND)[..., FREE]
+_J = robocal.kinematics.position_jacobian(ROBOT, CAND)[..., FREE]
 SCALE = np.sqrt(np.einsum("nkp,nkp->p", _J, _J))
 
 

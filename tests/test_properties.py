@@ -59,9 +59,9 @@ def test_zero_errors_and_zero_noise_give_identical_ideal_and_measured(seed, n):
 @SETTINGS
 @given(seed=seeds, n_links=st.integers(1, 4))
 def test_planar_zero_errors_give_identical_ideal_and_measured(seed, n_links):
-    lin = robocal.linear_data(n_links, 5, rng=seed, error_scale=0.0)
+    lin = robocal.kinematics.linear_data(n_links, 5, rng=seed, error_scale=0.0)
     np.testing.assert_allclose(lin.ideal, lin.measured, atol=0)
-    art = robocal.articulated_data(n_links, 5, rng=seed, length_error=0.0, angle_error=0.0)
+    art = robocal.kinematics.articulated_data(n_links, 5, rng=seed, length_error=0.0, angle_error=0.0)
     np.testing.assert_allclose(art.ideal, art.measured, atol=1e-12)
 
 

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import data_ipa
+from robocal.data import ipa as data_ipa
 
 ROBOT = robocal.kr6r900()
 TRUE = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=1))
@@ -50,24 +50,24 @@ def with_nan(a, row, value=np.nan):
 
 
 def test_every_calibration_method_is_exercised():
-    assert set(FAST) == set(robocal.CALIBRATION_METHODS)
+    assert set(FAST) == set(robocal.METHODS)
 
 
 # --- joint arrays: every entry point that takes joints --------------------------------
 
 JOINT_TAKERS = {
     "fk": ("q", lambda q: ROBOT.fk(q)),
-    "fk_tables": ("q", lambda q: robocal.fk_tables(ROBOT, ROBOT.mdh[None], q)),
-    "fk_tables_positions": ("q", lambda q: robocal.fk_tables_positions(ROBOT, ROBOT.mdh[None], q)),
+    "fk_tables": ("q", lambda q: robocal.kinematics.fk_tables(ROBOT, ROBOT.mdh[None], q)),
+    "fk_tables_positions": ("q", lambda q: robocal.kinematics.fk_tables_positions(ROBOT, ROBOT.mdh[None], q)),
     "make_dataset": ("n", lambda q: robocal.make_dataset(ROBOT, TRUE, q, rng=0)),
     "measure": ("q", lambda q: robocal.measure(TRUE, q, rng=0)),
-    "check_limits": ("q", lambda q: robocal.check_limits(ROBOT, q)),
+    "check_limits": ("q", lambda q: robocal.kinematics.check_limits(ROBOT, q)),
     "compensate": ("q_nominal", lambda q: robocal.compensate(NominalModel(), ROBOT, q)),
     "write_measurements": ("q", lambda q: robocal.write_measurements(
         "never-written.csv", q, POS, "rad")),
     **{f"calibrate_{m}": ("q", lambda q, m=m: robocal.calibrate(
         ROBOT, q, POS, method=m, rng=0, **FAST[m]))
-       for m in robocal.CALIBRATION_METHODS},
+       for m in robocal.METHODS},
 }
 CONSUMERS = [k for k in JOINT_TAKERS if not k.startswith("fk")]
 
@@ -111,8 +111,8 @@ def test_empty_joint_arrays_are_rejected_by_data_consumers(entry, tmp_path, monk
 
 def test_empty_batches_are_fine_for_pure_functions():
     assert ROBOT.fk(np.zeros((0, 6))).shape == (0, 4, 4)
-    assert robocal.fk_tables(ROBOT, ROBOT.mdh[None], np.zeros((0, 6))).shape == (1, 0, 4, 4)
-    assert robocal.linear_ideal_position(np.zeros((0, 2))).shape == (0, 2)
+    assert robocal.kinematics.fk_tables(ROBOT, ROBOT.mdh[None], np.zeros((0, 6))).shape == (1, 0, 4, 4)
+    assert robocal.kinematics.linear_ideal_position(np.zeros((0, 2))).shape == (0, 2)
 
 
 @pytest.mark.parametrize("bad, match", [
@@ -123,7 +123,7 @@ def test_empty_batches_are_fine_for_pure_functions():
 ])
 def test_fk_tables_bad_tables(bad, match):
     with pytest.raises(ValueError, match=match):
-        robocal.fk_tables(ROBOT, bad, Q[:2])
+        robocal.kinematics.fk_tables(ROBOT, bad, Q[:2])
 
 
 @pytest.mark.parametrize("bad, match", [
@@ -153,7 +153,7 @@ BAD_POSITIONS = {
 
 
 @pytest.mark.parametrize("bad", sorted(BAD_POSITIONS))
-@pytest.mark.parametrize("method", sorted(robocal.CALIBRATION_METHODS))
+@pytest.mark.parametrize("method", sorted(robocal.METHODS))
 def test_bad_measured_positions(method, bad):
     value, match = BAD_POSITIONS[bad]
     with pytest.raises(ValueError, match=f"^measured: .*{match}"):
@@ -193,7 +193,7 @@ def test_method_typo_lists_the_methods():
         robocal.calibrate(ROBOT, Q, POS, method="LM")
 
 
-@pytest.mark.parametrize("method", sorted(robocal.CALIBRATION_METHODS))
+@pytest.mark.parametrize("method", sorted(robocal.METHODS))
 def test_unknown_option_is_a_value_error_naming_it(method):
     with pytest.raises(ValueError, match=r"^options: .*bogus"):
         robocal.calibrate(ROBOT, Q, POS, method=method, rng=0, bogus=1, **FAST[method])
@@ -265,7 +265,7 @@ def test_sample_box(box, match):
         robocal.sample_joints(ROBOT, 3, rng=0, box=box)
 
 
-@pytest.mark.parametrize("make", [robocal.linear_data, robocal.articulated_data])
+@pytest.mark.parametrize("make", [robocal.kinematics.linear_data, robocal.kinematics.articulated_data])
 @pytest.mark.parametrize("kw, match", [
     (dict(n_links=0, n_samples=5), "n_links: expected an integer >= 1"),
     (dict(n_links=2.5, n_samples=5), "n_links: expected an integer >= 1"),
@@ -279,10 +279,10 @@ def test_planar_generator_counts(make, kw, match):
 
 
 @pytest.mark.parametrize("call, name", [
-    (lambda v: robocal.linear_ideal_position(v), "d"),
-    (lambda v: robocal.linear_measured_position(v, np.zeros((2, 2))), "d"),
-    (lambda v: robocal.articulated_ideal_position(v, [100.0, 100.0]), "theta"),
-    (lambda v: robocal.articulated_measured_position(v, [100.0, 100.0], [0, 0], [0, 0]),
+    (lambda v: robocal.kinematics.linear_ideal_position(v), "d"),
+    (lambda v: robocal.kinematics.linear_measured_position(v, np.zeros((2, 2))), "d"),
+    (lambda v: robocal.kinematics.articulated_ideal_position(v, [100.0, 100.0]), "theta"),
+    (lambda v: robocal.kinematics.articulated_measured_position(v, [100.0, 100.0], [0, 0], [0, 0]),
      "theta"),
 ])
 @pytest.mark.parametrize("bad, match", [
@@ -296,7 +296,7 @@ def test_planar_equations(call, name, bad, match):
     if name == "d" and match == "expected shape":
         bad = np.zeros((3, 3))     # linear: any width is a robot; offsets must then match
         with pytest.raises(ValueError, match="offsets: expected shape"):
-            robocal.linear_measured_position(bad, np.zeros((2, 2)))
+            robocal.kinematics.linear_measured_position(bad, np.zeros((2, 2)))
         return
     with pytest.raises(ValueError, match=f"^{name}: .*{match}"):
         call(bad)
@@ -397,7 +397,7 @@ def test_a_failing_write_leaves_the_old_file(tmp_path, result, monkeypatch):
 
     def broken_replace(src, dst):
         raise OSError("disk full (simulated)")
-    monkeypatch.setattr(robocal.io.os, "replace", broken_replace)
+    monkeypatch.setattr(robocal.filecheck.os, "replace", broken_replace)
     with pytest.raises(OSError, match="disk full"):
         robocal.save_result(result, f, overwrite=True)
     assert f.read_bytes() == before
@@ -529,7 +529,7 @@ NET = robocal.NetworkConfig(hidden=(2,), epochs=1, batch_size=4)
 XN = np.linspace(0.0, 1.0, 8)[:, None]
 NETWORK_CALLS = {
     "train_network": lambda x: robocal.train_network(x, XN, NET, rng=0),
-    "train_batched": lambda x: robocal.train_batched(x, XN, NET, rng=0, n_members=2),
+    "train_batched": lambda x: robocal.nn.train_batched(x, XN, NET, rng=0, n_members=2),
     "search_networks": lambda x: robocal.search_networks(x, XN, rng=0, population=2,
                                                          generations=1, elite=1),
 }

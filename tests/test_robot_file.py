@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal.robot_file import check_rigid, load_robot, read_robot_file, robot_from_table
+from robocal import load_robot
+from robocal.kinematics import check_rigid, read_robot_file, robot_from_table
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -72,17 +73,17 @@ xyz = [0, 0, 0.1]
                                         [0, 0, 0, 1]], atol=1e-15)
     np.testing.assert_allclose(r.flange[:3, 3], [0, 0, 100])
     # by hand at q = 0: base . Rz(90) Tz(500) . Rx(90) Tx(250) Rz(0) . Tz(100)
-    T = r.base @ robocal.mdh_transform(0, 0, np.pi / 2, 500) @ \
-        robocal.mdh_transform(np.pi / 2, 250, 0, 0) @ r.flange
+    T = r.base @ robocal.kinematics.mdh_transform(0, 0, np.pi / 2, 500) @ \
+        robocal.kinematics.mdh_transform(np.pi / 2, 250, 0, 0) @ r.flange
     np.testing.assert_allclose(r.fk([0.0, 0.0]), T, atol=1e-12)
     assert r.name == "two"
 
 
 def test_standard_table_matches_standard_dh_fk():
-    from robocal.ur import UR10_DH
+    from robocal.kinematics.ur import UR10_DH
     r = robot_from_table(UR10_DH, "standard", limits=np.tile([-6.3, 6.3], (6, 1)))
     q = np.random.default_rng(1).uniform(-3, 3, (50, 6))
-    np.testing.assert_allclose(r.fk(q), robocal.standard_dh_fk(UR10_DH, q), atol=1e-9)
+    np.testing.assert_allclose(r.fk(q), robocal.kinematics.standard_dh_fk(UR10_DH, q), atol=1e-9)
 
 
 @pytest.mark.parametrize("text, message", [
@@ -141,7 +142,7 @@ def tracker_data():
     d = robocal.make_dataset(r, true, 60, rng=2, noise=0)
     base = robocal.xyzrpy_to_pose([2200.0, 300.0, -500.0, 0.02, -0.01, 1.3])
     tool = robocal.xyzrpy_to_pose([5.0, -3.0, 120.0, 0.0, 0.0, 0.0])
-    m = robocal.probe_positions(true.fk(d.q), base, tool[:3, 3])
+    m = robocal.calibration.probe_positions(true.fk(d.q), base, tool[:3, 3])
     return r, d, base, tool, m
 
 
@@ -163,7 +164,7 @@ def test_frame_trap_warns_with_the_distance_and_the_hint(tracker_data):
 
 def test_frame_trap_threshold(tracker_data):
     r, d, _, _, _ = tracker_data
-    from robocal.calibration import FRAME_TRAP_MM
+    from robocal.calibration.core import FRAME_TRAP_MM
     assert FRAME_TRAP_MM == 100.0
     with warnings.catch_warnings():
         warnings.simplefilter("error")          # a 90 mm tool offset is under the threshold

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import (commanded_directions, direction_features, fit_sequence, motion_signs,
-                     sequence_windows)
+from robocal.data import motion_signs
+from robocal.nn import commanded_directions, direction_features, fit_sequence, sequence_windows
 
 
 def test_direction_features_layout():
@@ -21,7 +21,7 @@ def test_commanded_directions_use_the_commands_only():
     q = np.array([[0.0, 0.3], [0.1, 0.3], [0.1, 0.3], [0.05, 0.3]])
     assert commanded_directions(q).tolist() == [[0, 0], [1, 0], [1, 0], [-1, 0]]
     robot = robocal.kr6r900()
-    tr = robocal.make_trajectories(robot, robot, 3, 30, np.full(6, 2e-3), rng=0, initial=1.0)
+    tr = robocal.data.make_trajectories(robot, robot, 3, 30, np.full(6, 2e-3), rng=0, initial=1.0)
     d = commanded_directions(tr.q)
     assert (d[:, 0] == 0).all()                  # the approach to the start is not in the log
     moved = d != 0

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal import studies
 
 UR10 = robocal.ur10()
 
@@ -21,10 +20,10 @@ def tracker_data(n, rng=0, map_amp=3e-4, noise=0.01):
     c = np.zeros((6, 3, 2))
     c[1, 2, 0] = c[2, 1, 1] = map_amp            # sin(3 q2), cos(2 q3)
     base = np.eye(4)
-    base[:3, :3] = robocal.rpy_to_rotation([0.1, -0.05, 0.3])
+    base[:3, :3] = robocal.kinematics.rpy_to_rotation([0.1, -0.05, 0.3])
     base[:3, 3] = [1500.0, -200.0, 300.0]
-    framed = robocal.apply_frames(true, base, [0.5, -0.3, 90.0])
-    m = robocal.JointMap(c).predict(framed, q) + g.normal(0, noise, (n, 3))
+    framed = robocal.calibration.apply_frames(true, base, [0.5, -0.3, 90.0])
+    m = robocal.calibration.JointMap(c).predict(framed, q) + g.normal(0, noise, (n, 3))
     return q, m
 
 
@@ -47,7 +46,7 @@ class CountingExecutor:
 
 def test_density_study_trends(data):
     q, m = data
-    s = robocal.pose_density_study(UR10, q, m, [30, 120, 400], np.arange(500, 700), np.arange(400),
+    s = robocal.studies.pose_density_study(UR10, q, m, [30, 120, 400], np.arange(500, 700), np.arange(400),
                               seeds=[0, 1], models=["frames", "lm", "maps"])
     assert s.values("lm").shape == (3, 2) and s.n_test == 200
     frames, lm, maps = s.curve("frames"), s.curve("lm"), s.curve("maps")
@@ -66,9 +65,9 @@ def test_density_study_executor_same_numbers(data):
     q, m = data
     kw = dict(sizes=[30, 60], test=np.arange(600, 700), pool=np.arange(300), seeds=[0, 1],
               models=["lm"])
-    serial = robocal.pose_density_study(UR10, q, m, **kw)
+    serial = robocal.studies.pose_density_study(UR10, q, m, **kw)
     ex = CountingExecutor()
-    pooled = robocal.pose_density_study(UR10, q, m, executor=ex, **kw)
+    pooled = robocal.studies.pose_density_study(UR10, q, m, executor=ex, **kw)
     assert ex.submitted == 4
     np.testing.assert_array_equal(pooled.values("lm"), serial.values("lm"))
     assert serial.values("lm")[0, 0] != serial.values("lm")[0, 1]    # the seeds draw differently
@@ -76,17 +75,17 @@ def test_density_study_executor_same_numbers(data):
 
 def test_density_study_max_sizes_and_errors(data):
     q, m = data
-    s = robocal.pose_density_study(UR10, q, m, [30, 60], np.arange(600, 700), np.arange(600),
+    s = robocal.studies.pose_density_study(UR10, q, m, [30, 60], np.arange(600, 700), np.arange(600),
                               seeds=[0], models=["lm", "maps"], max_sizes={"maps": 30})
     v = s.values("maps")
     assert np.isfinite(v[0]).all() and np.isnan(v[1]).all()
     assert s.stops_improving("maps") == 30
     with pytest.raises(ValueError, match="pool, test"):
-        robocal.pose_density_study(UR10, q, m, [30], np.arange(10), np.arange(100))
+        robocal.studies.pose_density_study(UR10, q, m, [30], np.arange(10), np.arange(100))
     with pytest.raises(ValueError, match="sizes"):
-        robocal.pose_density_study(UR10, q, m, [60, 30], np.arange(600, 700))
+        robocal.studies.pose_density_study(UR10, q, m, [60, 30], np.arange(600, 700))
     with pytest.raises(ValueError, match="models"):
-        robocal.pose_density_study(UR10, q, m, [30], np.arange(600, 700), models=["gp"])
+        robocal.studies.pose_density_study(UR10, q, m, [30], np.arange(600, 700), models=["gp"])
     with pytest.raises(ValueError, match="level"):
         s.poses_to_reach("lm", 0.0)
 
@@ -95,28 +94,28 @@ def test_plateau_sessions_and_blocked_splits():
     rng = np.random.default_rng(3)
     t = np.r_[np.full(400, 21.68), [21.74, 21.87, 21.99] * 5, np.full(900, 22.12),
               [21.99, 22.12] * 10, np.full(200, 21.99)]
-    lab = robocal.plateau_sessions(t)
+    lab = robocal.studies.plateau_sessions(t)
     assert np.bincount(lab).tolist() == [407, 918, 210]      # midpoints of the gaps
     assert (np.diff(lab) >= 0).all()
-    splits = robocal.blocked_splits(lab)
+    splits = robocal.studies.blocked_splits(lab)
     assert len(splits) == 3
     for k, (tr, te) in enumerate(splits):
         assert set(lab[te]) == {k} and k not in set(lab[tr])
         assert len(tr) + len(te) == len(t)
     noisy = t + rng.normal(0, 0.001, len(t))
-    assert np.array_equal(robocal.plateau_sessions(noisy, tol=0.02), lab)
+    assert np.array_equal(robocal.studies.plateau_sessions(noisy, tol=0.02), lab)
     with pytest.raises(ValueError, match="plateau"):
-        robocal.plateau_sessions(np.linspace(20, 22, 100))
+        robocal.studies.plateau_sessions(np.linspace(20, 22, 100))
     with pytest.raises(ValueError, match="groups"):
-        robocal.blocked_splits([1, 1, 1])
+        robocal.studies.blocked_splits([1, 1, 1])
 
 
 def test_inner_splits_stay_inside_the_training_block():
     train = np.arange(10, 70)
-    for tr, va in robocal.inner_splits(train, folds=3, rng=0):
+    for tr, va in robocal.studies.inner_splits(train, folds=3, rng=0):
         assert set(tr) | set(va) == set(train) and not set(tr) & set(va)
     labels = np.repeat([0, 1, 2], 30)
-    inner = robocal.inner_splits(np.arange(30, 90), labels)
+    inner = robocal.studies.inner_splits(np.arange(30, 90), labels)
     assert [sorted(set(labels[va])) for _, va in inner] == [[1], [2]]
 
 
@@ -126,16 +125,16 @@ def test_choose_harmonics_widens_past_the_start_range():
     q = robocal.sample_joints(UR10, 800, rng=g)
     c = np.zeros((6, 12, 2))
     c[1, :, 0] = 2e-4
-    m = robocal.JointMap(c).predict(UR10, q) + g.normal(0, 0.05, (800, 3))
-    splits = robocal.random_splits(np.arange(800), 2, rng=0)
-    narrow = robocal.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8), widen=False)
+    m = robocal.calibration.JointMap(c).predict(UR10, q) + g.normal(0, 0.05, (800, 3))
+    splits = robocal.studies.random_splits(np.arange(800), 2, rng=0)
+    narrow = robocal.studies.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8), widen=False)
     assert narrow.candidates == (0, 2, 4, 8) and narrow.at_edge
-    wide = robocal.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8))
+    wide = robocal.studies.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8))
     assert wide.chosen >= 12 and not wide.at_edge             # found, and inside the range
     assert wide.candidates[-1] > wide.chosen
     assert wide.curve[list(wide.candidates).index(wide.chosen)] < 0.5 * wide.curve[0]
     assert wide.limit == int(0.5 * 3 * 400 // 12)
-    assert robocal.harmonics_ladder((2, 4, 8), wide.limit)[:len(wide.candidates)] == \
+    assert robocal.studies.harmonics_ladder((2, 4, 8), wide.limit)[:len(wide.candidates)] == \
         list(wide.candidates)
 
 
@@ -143,14 +142,14 @@ def test_validation_study_reports_every_split(data):
     q, m = data[0][:400], data[1][:400]
     splits = {"a": (np.arange(0, 300), np.arange(300, 400)),
               "b": (np.arange(100, 400), np.arange(0, 100))}
-    res = robocal.validation_study(UR10, q, m, splits, folds=2, candidates=(2, 3),
+    res = robocal.studies.validation_study(UR10, q, m, splits, folds=2, candidates=(2, 3),
                                    models=["frames", "lm", "maps"], rng=0)
     assert [r.name for r in res] == ["a", "b"]
     for r in res:
         assert r.choice.chosen == 3 or r.choice.chosen > 3          # the true map has H = 3
         assert r.reports["maps"].mean < 0.7 * r.reports["lm"].mean < r.reports["frames"].mean
     with pytest.raises(ValueError, match="share rows"):
-        robocal.validation_study(UR10, q, m, {"x": (np.arange(10, 100), np.arange(50))})
+        robocal.studies.validation_study(UR10, q, m, {"x": (np.arange(10, 100), np.arange(50))})
     assert all(r.choice.chosen in r.choice.candidates for r in res)
 
 
@@ -159,18 +158,18 @@ def test_reregister_frames_recovers_base_and_tool(data):
     res = robocal.calibrate(UR10, q[:400], m[:400], method="lm", base="estimate",
                             tool="estimate")
     T = np.eye(4)
-    T[:3, :3] = robocal.rpy_to_rotation([0.02, 0.3, -1.0])
+    T[:3, :3] = robocal.kinematics.rpy_to_rotation([0.02, 0.3, -1.0])
     T[:3, 3] = [-800.0, 2500.0, 40.0]
     shift = np.array([1.0, -2.0, 12.0])                  # the probe mounted 12 mm further out
     F = res.robot.fk(q)
     new = (F[:, :3, :3] @ shift + F[:, :3, 3]) @ T[:3, :3].T + T[:3, 3]
-    moved = robocal.reregister_frames(res, q[400:415], new[400:415])
+    moved = robocal.calibration.reregister_frames(res, q[400:415], new[400:415])
     assert np.abs(moved.predict(q[415:]) - new[415:]).max() < 1e-6
     np.testing.assert_allclose(moved.info["registration"]["tool_shift"], shift, atol=1e-6)
-    base_only = robocal.reregister_base(res, q[400:415], new[400:415])
+    base_only = robocal.calibration.reregister_base(res, q[400:415], new[400:415])
     assert np.abs(base_only.predict(q[415:]) - new[415:]).max() > 1.0   # base alone cannot
     with pytest.raises(ValueError, match="K >= 4"):
-        robocal.reregister_frames(res, q[:3], new[:3])
+        robocal.calibration.reregister_frames(res, q[:3], new[:3])
 
 
 def test_reregister_frames_of_a_hybrid():
@@ -184,17 +183,17 @@ def test_reregister_frames_of_a_hybrid():
     qq = q + hy.joint_map.offsets(q)
     R = lm.fk(qq)[:, :3, :3]
     new = hy.predict(q) + R @ shift + T[:3, 3]
-    moved = robocal.reregister_frames(hy, q[:20], new[:20])
+    moved = robocal.calibration.reregister_frames(hy, q[:20], new[:20])
     assert np.abs(moved.predict(q[20:]) - new[20:]).max() < 1e-4
     with pytest.raises(ValueError, match="already moved"):
-        robocal.reregister_frames(robocal.reregister_base(hy, q[:5], new[:5]), q[:5], new[:5])
+        robocal.calibration.reregister_frames(robocal.calibration.reregister_base(hy, q[:5], new[:5]), q[:5], new[:5])
 
 
 def test_joint_map_warns_outside_its_fitted_range():
     q = robocal.sample_joints(UR10, 300, rng=2)
     q[:, 0] = np.clip(q[:, 0], -1.0, 1.0)
     m = UR10.fk(q)[:, :3, 3]
-    jmap = robocal.fit_joint_map(UR10, q, m, 2)
+    jmap = robocal.calibration.fit_joint_map(UR10, q, m, 2)
     np.testing.assert_allclose(jmap.joint_range[:, 0], [q[:, 0].min(), q[:, 0].max()])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -204,15 +203,15 @@ def test_joint_map_warns_outside_its_fitted_range():
         jmap.predict(UR10, inside_turned)
     far = q[:7].copy()
     far[:, 0] = 2.0
-    with pytest.warns(robocal.JointRangeWarning, match=r"7 of 7 poses.*joint 1: 7 poses"):
+    with pytest.warns(robocal.calibration.JointRangeWarning, match=r"7 of 7 poses.*joint 1: 7 poses"):
         jmap.predict(UR10, far)
     assert jmap.outside_range(far)[:, 0].all() and not jmap.outside_range(far)[:, 1:].any()
-    assert robocal.JointMap(jmap.coefficients).outside_range(far).sum() == 0   # range unknown
+    assert robocal.calibration.JointMap(jmap.coefficients).outside_range(far).sum() == 0   # range unknown
 
 
 def test_saved_joint_map_keeps_its_range(tmp_path):
     q = robocal.sample_joints(UR10, 200, rng=4)
-    jmap = robocal.fit_joint_map(UR10, q, UR10.fk(q)[:, :3, 3], 2)
+    jmap = robocal.calibration.fit_joint_map(UR10, q, UR10.fk(q)[:, :3, 3], 2)
     path = robocal.save_result(jmap, tmp_path / "map.json")
     back = robocal.load_result(path)
     np.testing.assert_array_equal(back.joint_range, jmap.joint_range)
@@ -220,7 +219,7 @@ def test_saved_joint_map_keeps_its_range(tmp_path):
 
 def test_density_study_whole_pool_fitted_once(data):
     q, m = data
-    s = robocal.pose_density_study(UR10, q, m, [30, 100], np.arange(600, 700), np.arange(100),
+    s = robocal.studies.pose_density_study(UR10, q, m, [30, 100], np.arange(600, 700), np.arange(100),
                               seeds=[0, 1], models=["lm"])
     v = s.values("lm")
     assert v[0, 0] != v[0, 1] and v[1, 0] == v[1, 1]      # 100 = the whole pool

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from robocal import coverage, ensemble_spread, fit_gp, rbf_kernel
+from robocal.nn import coverage, ensemble_spread, fit_gp, rbf_kernel
 
 
 def test_rbf_kernel_properties():
@@ -25,7 +25,8 @@ def test_gp_interpolates_and_doubts_far_away():
 def test_gp_bands_cover_noisy_data():
     rng = np.random.default_rng(1)
     x = rng.uniform(-2, 2, (150, 2))
-    f = lambda x: np.sin(2 * x[:, :1]) + 0.5 * x[:, 1:] ** 2
+    def f(x):
+        return np.sin(2 * x[:, :1]) + 0.5 * x[:, 1:] ** 2
     gp = fit_gp(x, f(x) + rng.normal(0, 0.1, (150, 1)))
     xt = rng.uniform(-2, 2, (2000, 2))
     mean, std = gp.predict(xt)

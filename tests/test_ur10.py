@@ -5,7 +5,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import robocal
-from robocal.ur import UR10_DH, standard_dh_fk, standard_dh_transform, standard_to_mdh, ur10
+from robocal import ur10
+from robocal.kinematics import standard_dh_fk, standard_to_mdh
+from robocal.kinematics.ur import UR10_DH, standard_dh_transform
 
 
 def independent_standard_dh(q):
@@ -75,6 +77,9 @@ def test_model_facts():
 def test_docstring_examples():
     import doctest
 
-    from robocal import data_ipa, frames, io, ur
+    from robocal.calibration import frames
+    from robocal.calibration import persistence as io
+    from robocal.data import ipa as data_ipa
+    from robocal.kinematics import ur
     for module in (ur, frames, io, data_ipa):
         assert doctest.testmod(module).failed == 0

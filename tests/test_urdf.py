@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import robocal
-from robocal.urdf import _rpy, from_urdf, to_urdf
+from robocal import from_urdf, to_urdf
+from robocal.kinematics.urdf import _rpy
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 REL = 1e-9   # agreement, relative to the arm's reach (mm)
@@ -22,7 +23,7 @@ def calibrated_robot():
     true = r.with_errors(robocal.random_errors(r, rng=4))
     d = robocal.make_dataset(r, true, 80, rng=5)
     base = robocal.xyzrpy_to_pose([1800.0, -650.0, -400.0, 0.03, -0.02, 2.4])
-    m = robocal.probe_positions(true.fk(d.q), base, [12.0, -7.0, 95.0])
+    m = robocal.calibration.probe_positions(true.fk(d.q), base, [12.0, -7.0, 95.0])
     return robocal.calibrate(r, d.q, m, base="estimate", tool="estimate")
 
 
@@ -137,7 +138,8 @@ def random_chain(rng, n=6, fixed_every=2, principal=False):
 def direct_fk(text, q):
     """FK of a URDF chain straight from its definition, origin . Rot(axis, q) per joint (mm)."""
     import xml.etree.ElementTree as ET
-    from robocal.urdf import _axis_rotation, _from_rpy
+
+    from robocal.kinematics.urdf import _axis_rotation, _from_rpy
     out = []
     for row in np.atleast_2d(q):
         T, k = np.eye(4), 0
@@ -186,7 +188,7 @@ def test_parallel_and_intersecting_axes():
     again = from_urdf(to_urdf(robot))
     np.testing.assert_allclose(again.fk(q), robot.fk(q), atol=1e-12)
     # by hand: the tip is the third link's frame
-    from robocal.urdf import _axis_rotation, _from_rpy
+    from robocal.kinematics.urdf import _axis_rotation, _from_rpy
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = _from_rpy([0.3, 0.2, 0.1]), [100.0, 200.0, 300.0]
     for (x, axis), qi in zip([((0, 0, 0), (0, 1, 0)), ((500, 0, 0), (0, 1, 0)),
@@ -200,7 +202,7 @@ def test_parallel_and_intersecting_axes():
 
 
 def test_rpy_accurate_near_gimbal_lock():
-    from robocal.urdf import _from_rpy
+    from robocal.kinematics.urdf import _from_rpy
     for pitch in (np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-9, -np.pi / 2 + 3e-7, 0.3):
         R = _from_rpy([0.7, pitch, -1.2])
         assert np.abs(_from_rpy(_rpy(R)) - R).max() < 1e-15 * 4

@@ -12,9 +12,8 @@ import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import pytest
 
-from robocal import figure_widget
 from robocal import widgets as robocal_widgets
-from robocal.widgets import DPI_KEY, FONT_PT_KEY, png_text, shown_image
+from robocal.widgets import DPI_KEY, FONT_PT_KEY, figure_widget, png_text, shown_image
 
 
 def draw_line(k=1, label="a"):

@@ -4,11 +4,10 @@
     .venv/bin/python tools/api_page.py          # rewrite book/api.md
     .venv/bin/python tools/api_page.py --check  # exit 1 if book/api.md is stale
 
-Names are grouped by the module that defines them, modules in the order of the
-book (kinematics first, benchmarks last). Functions and classes are rendered by
-Sphinx autodoc with napoleon (numpydoc sections); constants are documented from
-their ``#:`` comments in the defining module. ``tests/test_api_page.py`` fails
-when a public name is missing from the page.
+Names are grouped by the public module that exports them (``robocal``, then
+its subpackages in the order of the book, the opt-in modules last). Functions
+and classes are rendered by Sphinx autodoc with napoleon (numpydoc sections).
+``tests/test_api_page.py`` fails when a public name is missing from the page.
 """
 from __future__ import annotations
 
@@ -19,78 +18,74 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "book" / "api.md"
-ORDER = [
-    ("Kinematics and poses", ["kinematics", "poses", "ur", "planar", "planar_equations"]),
-    ("Your own robot: robot files and URDF", ["robot_file", "urdf"]),
-    ("Data sets and measurements", ["dataset", "data_ipa", "io", "nongeometric"]),
-    ("Identifiability and pose selection", ["identify", "pose_selection"]),
-    ("Genetic algorithm", ["ga", "ga_operators"]),
-    ("Networks", ["nn", "nn_batch", "nn_batch_model", "nn_search", "sequence", "uncertainty"]),
-    ("Calibration", ["calibration", "calibration_methods", "calibration_nn", "joint_maps",
-                     "calibration_hybrid", "frames", "compensation", "report"]),
-    ("The paper's numbers", ["paper"]),
-    ("Notebook widgets", ["widgets"]),
-    ("Benchmarks", ["bench", "bench_peers"]),
+#: (module, title), in the order of the book; each module's ``__all__`` is its public API.
+MODULES = [
+    ("robocal", "What `import robocal` gives"),
+    ("robocal.kinematics", "Kinematics, rotations, Jacobians, robot files and URDF"),
+    ("robocal.data", "Data sets and measurements"),
+    ("robocal.ga", "Genetic algorithm"),
+    ("robocal.nn", "Networks"),
+    ("robocal.calibration", "Calibration"),
+    ("robocal.studies", "Studies on data density and measured data"),
+    ("robocal.parallel", "Seeded tasks on executors (process pools, Dask)"),
+    ("robocal.widgets", "Notebook widgets (opt-in)"),
+    ("robocal.bench", "Benchmarks against peers (opt-in)"),
 ]
 
 
-def _defining_module(robocal, name, obj) -> tuple[str, str]:
-    """(module, name there) of a public object of ``robocal``."""
-    mod = getattr(obj, "__module__", None)
-    if (inspect.isclass(obj) or inspect.isfunction(obj)) and mod and mod.startswith("robocal."):
-        return mod.split(".", 1)[1], name
-    modules = [m for _, mods in ORDER for m in mods]
-    for short in modules:
-        module = sys.modules.get(f"robocal.{short}")
-        if module is not None and vars(module).get(name) is obj:
-            return short, name
-    for short in modules:                       # re-exported under another name
-        module = sys.modules.get(f"robocal.{short}")
-        for there, value in vars(module or {}).items():
-            if value is obj and not there.startswith("_"):
-                return short, there
-    return "other", name
+def _where(obj) -> str:
+    """Where an object is defined, e.g. ``robocal.calibration.core``."""
+    return getattr(obj, "__module__", "") or ""
 
 
 def page_text() -> str:
     sys.path.insert(0, str(ROOT))
-    import robocal
-    names = sorted(n for n in dir(robocal) if not n.startswith("_")
-                   and not inspect.ismodule(getattr(robocal, n)))
-    by_module: dict[str, list[str]] = {}
-    alias: dict[str, str] = {}
-    for n in names:
-        module, there = _defining_module(robocal, n, getattr(robocal, n))
-        by_module.setdefault(module, []).append(n)
-        alias[n] = there
-    known = {m for _, mods in ORDER for m in mods}
-    order = ORDER + ([("Other", sorted(set(by_module) - known))] if set(by_module) - known else [])
+    import importlib
+
     out = ["# API reference", "",
-           "Every public name of the `robocal` package, grouped by the module that defines it",
-           "(`import robocal` gives them all; `robocal.paper` holds the paper's numbers).",
-           "Units: millimetres and radians. This page is written by `tools/api_page.py`.", ""]
-    for title, modules in order:
-        present = [m for m in modules if by_module.get(m)]
-        if not present:
+           "Every public name of the `robocal` package. `import robocal` gives the names a user",
+           "needs (`robocal.__all__`); the rest is one import deeper, in the subpackage of its",
+           "concept (`robocal.kinematics`, `robocal.data`, ...); `robocal.paper` holds the paper's",
+           "numbers. Each name is listed once, where it is exported closest to the top, with the",
+           "module that defines it. Units: millimetres and radians; an MSE is in mm² per pose",
+           "unless its name says `axis`. This page is written by `tools/api_page.py`.", ""]
+    seen = set()
+    for name, title in MODULES:
+        module = importlib.import_module(name)
+        names = [n for n in module.__all__ if not inspect.ismodule(getattr(module, n))]
+        names = [n for n in names if id(getattr(module, n)) not in seen or
+                 not (inspect.isclass(getattr(module, n)) or inspect.isfunction(getattr(module, n)))]
+        if not names:
             continue
-        out += [f"## {title}", ""]
-        for m in present:
-            out += [f"### `robocal.{m}`", "", "```{eval-rst}", ".. currentmodule:: robocal", ""]
-            for n in by_module[m]:
-                obj = getattr(robocal, n)
-                if inspect.isclass(obj):
-                    out += [f".. autoclass:: {n}", "   :members:", ""]
-                elif inspect.isfunction(obj):
-                    out += [f".. autofunction:: {n}", ""]
-                elif alias[n] == n:
-                    out += [f".. autodata:: robocal.{m}.{n}", "   :no-value:", ""]
-                else:   # exported under another name
-                    out += [f".. autodata:: robocal.{m}.{alias[n]}", "   :no-value:", "",
-                            f"   Exported as ``robocal.{n}``.", ""]
-            out += ["```", ""]
+        out += [f"## `{name}`: {title}", "", "```{eval-rst}", f".. currentmodule:: {name}", ""]
+        for n in sorted(names, key=str.lower):
+            obj = getattr(module, n)
+            if inspect.isclass(obj) or inspect.isfunction(obj):
+                seen.add(id(obj))
+                kind = "autoclass" if inspect.isclass(obj) else "autofunction"
+                out += [f".. {kind}:: {n}"] + (["   :members:"] if inspect.isclass(obj) else [])
+                out += ["", f"   Defined in ``{_where(obj)}``.", ""]
+            else:
+                there, as_name = _defining(obj, name)
+                out += [f".. autodata:: {there}.{as_name}", "   :no-value:", "",
+                        f"   Exported as ``{name}.{n}``.", ""]
+        out += ["```", ""]
     paper = ["## `robocal.paper`", "", "```{eval-rst}", ".. automodule:: robocal.paper",
              "   :members:", "   :no-value:", "```", ""]
     return "\n".join(out + paper)
+
+
+def _defining(obj, package: str) -> tuple[str, str]:
+    """(module, name there) of a constant exported by ``package``: the leaf module holding it."""
+    for mod_name in sorted(sys.modules):
+        module = sys.modules[mod_name]
+        if not mod_name.startswith("robocal.") or module is None or \
+                getattr(module, "__file__", "").endswith("__init__.py"):
+            continue
+        for there, value in vars(module).items():
+            if value is obj and not there.startswith("_"):
+                return mod_name, there
+    return package, "?"
 
 
 def main() -> int:

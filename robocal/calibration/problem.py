@@ -1,0 +1,325 @@
+"""The parametric calibration methods behind :func:`robocal.calibrate`.
+
+Each method takes a validated :class:`Problem` (nominal robot, training
+joints and measured flange positions, optional validation set) and returns a
+:class:`Fit`: the identified MDH error table and a per-iteration history.
+Units: millimetres and radians; MSE in mm^2 (mean over poses of the squared
+flange position distance).
+
+* ``lm``  -- Levenberg-Marquardt (``scipy.optimize.least_squares``) with the
+  analytic position Jacobian, on a minimal parameter set (the identifiable
+  ``free`` parameters of :func:`robocal.identifiability`).
+* ``ga``  -- the genetic algorithm of :mod:`robocal.ga`, a whole population
+  scored by one batched forward-kinematics call.
+* ``de``  -- ``scipy.optimize.differential_evolution`` on the same objective.
+
+The two population methods search, by default, the *identifiable
+coordinates*: the error table is ``errors = M @ z`` where the columns of
+``M`` are the identifiable directions of the (bound-scaled) Jacobian at the
+nominal robot divided by their singular values, so every gene moves the
+positions about equally; building ``M`` needs the identification Jacobian.
+``encoding="raw"`` searches the 4n table errors directly inside the bounds
+box: the paper's genes, though not the paper's GA (that is
+:func:`robocal.ga.evolve_paper`).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import differential_evolution, least_squares
+
+from .._validate import check_int
+from ..ga import algorithm as ga
+from ..kinematics.jacobians import position_jacobian
+from ..kinematics.serial import SerialRobot, error_names, fk_tables_positions
+from .identification import Identifiability
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A validated calibration problem (mm, rad)."""
+
+    robot: SerialRobot
+    q: np.ndarray                  # (N, n) rad
+    measured: np.ndarray           # (N, 3) mm, measured flange positions
+    ident: Identifiability
+    q_val: np.ndarray | None = None
+    measured_val: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Fit:
+    """What a method returns: errors (n, 4), history lists, names, extras.
+
+    ``robot`` is the calibrated robot when it is more than the nominal table
+    plus ``errors`` (e.g. re-estimated base and tool frames); None means
+    ``problem.robot.with_errors(errors)``.
+    """
+
+    errors: np.ndarray
+    history: dict
+    parameters: tuple
+    info: dict = field(default_factory=dict)
+    robot: SerialRobot | None = None
+
+
+def mse(predicted, measured) -> float:
+    """Mean squared position error, mm^2: mean over poses of ``|p - m|^2``.
+
+    >>> mse(np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 0, 3.0]]))
+    5.0
+    """
+    d = np.asarray(predicted, float) - np.asarray(measured, float)
+    return float(np.mean(np.sum(d * d, axis=-1)))
+
+
+def population_mse(robot, errors, q, measured) -> np.ndarray:
+    """Training MSE (mm^2) of every error table of a population.
+
+    errors (P, n, 4) rad/mm, q (N, n) rad, measured (N, 3) mm -> (P,).
+    """
+    pos = fk_tables_positions(robot, robot.mdh + errors, q)
+    d = pos - measured
+    return np.einsum("pnk,pnk->p", d, d) / len(q)
+
+
+def _val_mse(problem, errors) -> float:
+    """Validation MSE (mm^2) of one error table, NaN without a validation set."""
+    if problem.q_val is None:
+        return float("nan")
+    return float(population_mse(problem.robot, errors[None], problem.q_val,
+                                problem.measured_val)[0])
+
+
+# --------------------------------------------------------------------------- lm
+def _lm_free(problem, free, hist, t0, max_nfev, tol):
+    """Phase 1: scipy's Levenberg-Marquardt on the ``free`` minimal parameter set."""
+    robot, q, measured = problem.robot, problem.q, problem.measured
+    n = robot.n_joints
+
+    def table(x):
+        e = np.zeros(4 * n)
+        e[free] = x
+        return e.reshape(n, 4)
+
+    def residual(x):
+        return (fk_tables_positions(robot, (robot.mdh + table(x))[None], q)[0] - measured).ravel()
+
+    def jacobian(x):
+        _record_lm(problem, table(x), hist, t0)
+        return position_jacobian(robot.with_errors(table(x)), q).reshape(-1, 4 * n)[:, free]
+
+    sol = least_squares(residual, np.zeros(int(free.sum())), jac=jacobian, method="lm",
+                        ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev, x_scale="jac")
+    return table(sol.x), sol
+
+
+def _record_lm(problem, e, hist, t0):
+    hist["train_mse"].append(float(population_mse(problem.robot, e[None], problem.q,
+                                                  problem.measured)[0]))
+    hist["val_mse"].append(_val_mse(problem, e))
+    hist["seconds"].append(time.perf_counter() - t0)
+
+
+def _significant_rank(s, coef, rank, r2, n_eq, z=5.0):
+    """``rank`` plus the weaker directions whose residual share is significant.
+
+    A direction beyond ``rank`` (weakly identifiable, e.g. a redundancy that
+    holds only to first order) is used only when its residual component
+    exceeds ``z`` times the noise level estimated from the residual, so
+    noise-free data is fitted exactly while noise is not amplified.
+    """
+    sigma2 = max(r2 - float(coef[:rank] @ coef[:rank]), 0.0) / max(n_eq - rank, 1)
+    k = rank
+    while k < len(s) and s[k] > 1e-13 * s[0] and coef[k] ** 2 > z * z * sigma2:
+        k += 1
+    return k
+
+
+def gauss_newton_step(robot, errors, q, measured, rank) -> np.ndarray:
+    """One Gauss-Newton step on the full table, restricted to the identifiable
+    subspace at ``errors``: the ``rank`` leading right singular vectors of the
+    column-scaled Jacobian, plus weak directions the residual significantly
+    points along (:func:`_significant_rank`).
+
+    Returns the new errors (n, 4) and the squared residual norm (mm^2) at
+    the old ones."""
+    r = (fk_tables_positions(robot, (robot.mdh + errors)[None], q)[0] - measured).ravel()
+    J = position_jacobian(robot.with_errors(errors), q).reshape(len(r), -1)
+    scale = np.linalg.norm(J, axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    u, s, vt = np.linalg.svd(J / scale, full_matrices=False)
+    coef = u.T @ r
+    k = _significant_rank(s, coef, rank, float(r @ r), len(r))
+    step = vt[:k].T @ (coef[:k] / s[:k])
+    return errors - (step / scale).reshape(errors.shape), float(r @ r)
+
+
+def fit_lm(problem: Problem, rng=None, max_nfev=100, tol=1e-15, refine=3) -> Fit:
+    """Levenberg-Marquardt on the identifiable ``free`` parameters, then
+    up to ``refine`` Gauss-Newton steps on the whole table restricted to the
+    identifiable subspace (the ``free`` set's null directions are exact only
+    to first order, so the minimal model alone stops near 1e-8 mm on
+    noise-free data; the refinement reaches machine precision). A step that
+    does not lower the training MSE is not taken, and the history's last
+    ``train_mse`` is the fit of the returned table."""
+    max_nfev = check_int(max_nfev, "max_nfev", minimum=1)
+    refine = check_int(refine, "refine", minimum=0)
+    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 0:
+        raise ValueError(f"refine: expected an integer >= 0 (Gauss-Newton steps), got {refine!r}")
+    free = problem.ident.free
+    hist = {"train_mse": [], "val_mse": [], "seconds": []}
+    t0 = time.perf_counter()
+    e, sol = _lm_free(problem, free, hist, t0, max_nfev, tol)
+
+    def fit_mse(errors):
+        return float(population_mse(problem.robot, errors[None], problem.q, problem.measured)[0])
+
+    best = fit_mse(e)
+    for _ in range(int(refine)):
+        new, _ = gauss_newton_step(problem.robot, e, problem.q, problem.measured,
+                                   problem.ident.rank)
+        trial = fit_mse(new)
+        if not trial < best * (1 - 1e-9):   # a step that gains nothing is not taken
+            break
+        e, best = new, trial
+        _record_lm(problem, e, hist, t0)
+    if not hist["train_mse"] or hist["train_mse"][-1] != best:
+        _record_lm(problem, e, hist, t0)      # the history ends at what is returned
+    names = tuple(str(s) for s in np.asarray(error_names(problem.robot.n_joints))[free])
+    return Fit(e, hist, names, {"nfev": int(sol.nfev), "njev": int(sol.njev or 0),
+                                "status": int(sol.status), "message": str(sol.message),
+                                "refine": int(refine)})
+
+
+# --------------------------------------------------------------------------- encodings
+def bounds_table(robot, bounds=(0.02, 2.0)):
+    """Lower and upper error tables (n, 4) from ``bounds``.
+
+    ``bounds`` is either ``(angle_rad, length_mm)`` for the symmetric box
+    ``+-angle`` on alpha and theta and ``+-length`` on a and d (default
+    +-0.02 rad, +-2 mm), or an array (2, n, 4) of lower and upper tables.
+    """
+    b = np.asarray(bounds, float)
+    n = robot.n_joints
+    if b.shape == (2,):
+        half = np.tile([b[0], b[1], b[0], b[1]], (n, 1))
+        lower, upper = -half, half
+    elif b.shape == (2, n, 4):
+        lower, upper = b
+    else:
+        raise ValueError(f"bounds: expected (angle rad, length mm) or an array (2, {n}, 4) "
+                         f"of lower/upper error tables, got shape {b.shape}")
+    if not np.all(np.isfinite(b)) or not np.all(upper > lower):
+        raise ValueError("bounds: need finite bounds with upper > lower for every parameter")
+    return lower, upper
+
+
+@dataclass(frozen=True, eq=False)
+class Encoding:
+    """Genes <-> error tables: ``errors = centre + genes @ matrix.T``."""
+
+    name: str
+    matrix: np.ndarray   # (4n, genes)
+    centre: np.ndarray   # (4n,)
+    lower: np.ndarray    # (genes,)
+    upper: np.ndarray    # (genes,)
+
+    def decode(self, genes) -> np.ndarray:
+        """Genes (P, genes) -> error tables (P, n, 4)."""
+        flat = self.centre + np.asarray(genes, float) @ self.matrix.T
+        return flat.reshape(len(flat), -1, 4)
+
+
+def make_encoding(problem: Problem, bounds=(0.02, 2.0), encoding="identifiable") -> Encoding:
+    """Raw table errors, or bound-scaled whitened identifiable coordinates."""
+    lower, upper = (t.ravel() for t in bounds_table(problem.robot, bounds))
+    centre, half = (upper + lower) / 2, (upper - lower) / 2
+    if encoding == "raw":
+        return Encoding("raw", np.eye(centre.size), np.zeros_like(centre), lower, upper)
+    if encoding != "identifiable":
+        raise ValueError(f"encoding: expected 'identifiable' or 'raw', got {encoding!r}")
+    J = position_jacobian(problem.robot, problem.q).reshape(-1, centre.size)
+    _, s, vt = np.linalg.svd(J * half / np.sqrt(len(problem.q)), full_matrices=False)
+    r = problem.ident.rank
+    v, s = vt[:r].T, s[:r]
+    reach = s * np.abs(v).sum(axis=0)   # |z_k| over the bounds box
+    return Encoding("identifiable", half[:, None] * v / s, centre, -reach, reach)
+
+
+def _decoded_names(enc: Encoding, robot) -> tuple:
+    if enc.name == "raw":
+        return tuple(error_names(robot.n_joints))
+    return tuple(f"z{k + 1}" for k in range(enc.matrix.shape[1]))
+
+
+def _objective(problem, enc):
+    def evaluate(genes):
+        return population_mse(problem.robot, enc.decode(genes), problem.q, problem.measured)
+    return evaluate
+
+
+# --------------------------------------------------------------------------- ga
+def fit_ga(problem: Problem, rng=None, bounds=(0.02, 2.0), encoding="identifiable",
+           **options) -> Fit:
+    """The genetic algorithm; ``options`` are :class:`robocal.GAOptions` fields."""
+    enc = make_encoding(problem, bounds, encoding)
+    monitor = None
+    if problem.q_val is not None:
+        def monitor(best):
+            return _val_mse(problem, enc.decode(best[None])[0])
+    res = ga.evolve(_objective(problem, enc), enc.lower, enc.upper, rng=rng,
+                    monitor=monitor, **options)
+    h = res.history
+    hist = {"train_mse": h["best"], "val_mse": h.get("monitor", np.full(len(h["best"]), np.nan)),
+            "seconds": h["seconds"], "mean_mse": h["mean"], "step": h["step"]}
+    return Fit(enc.decode(res.best[None])[0], hist, _decoded_names(enc, problem.robot),
+               {"generations": res.generations, "evaluations": res.evaluations,
+                "stop_reason": res.stop_reason, "encoding": enc.name, "genes": res.best})
+
+
+# --------------------------------------------------------------------------- de
+def run_de(evaluate, enc: Encoding, rng, callback, maxiter=1000, popsize=15, tol=0.01,
+           polish=False, **options):
+    """scipy's differential evolution on the population objective ``evaluate``
+    ((pop, genes) -> (pop,)) inside ``enc``'s bounds: vectorised, deferred updating;
+    ``callback(intermediate_result)`` raises StopIteration to stop. Returns scipy's result."""
+    def func(x):
+        return evaluate(x.T) if x.ndim == 2 else evaluate(x[None])[0]
+
+    return differential_evolution(func, list(zip(enc.lower, enc.upper)),
+                                  rng=np.random.default_rng(rng), maxiter=maxiter,
+                                  popsize=popsize, tol=tol, polish=polish, callback=callback,
+                                  vectorized=True, updating="deferred", **options)
+
+
+def fit_de(problem: Problem, rng=None, bounds=(0.02, 2.0), encoding="identifiable",
+           max_seconds=None, target=None, maxiter=1000, popsize=15, tol=0.01,
+           polish=False, **options) -> Fit:
+    """``scipy.optimize.differential_evolution``, vectorised, same objective as ``ga``.
+
+    ``max_seconds`` and ``target`` stop it from the callback; other
+    ``options`` go to scipy (strategy, mutation, recombination, ...).
+    """
+    maxiter = check_int(maxiter, "maxiter", minimum=1)
+    popsize = check_int(popsize, "popsize", minimum=1)
+    enc = make_encoding(problem, bounds, encoding)
+    evaluate = _objective(problem, enc)
+    hist = {"train_mse": [], "val_mse": [], "seconds": []}
+    t0 = time.perf_counter()
+
+    def callback(intermediate_result):
+        hist["train_mse"].append(float(intermediate_result.fun))
+        hist["val_mse"].append(_val_mse(problem, enc.decode(intermediate_result.x[None])[0]))
+        hist["seconds"].append(time.perf_counter() - t0)
+        if target is not None and intermediate_result.fun <= target:
+            raise StopIteration
+        if max_seconds is not None and hist["seconds"][-1] >= max_seconds:
+            raise StopIteration
+
+    sol = run_de(evaluate, enc, rng, callback, maxiter, popsize, tol, polish, **options)
+    return Fit(enc.decode(sol.x[None])[0], hist, _decoded_names(enc, problem.robot),
+               {"generations": len(hist["train_mse"]), "nfev": int(sol.nfev),
+                "message": str(sol.message), "encoding": enc.name})

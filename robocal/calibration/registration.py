@@ -1,0 +1,117 @@
+"""Move a finished calibration to a new set-up: base *and* tool re-registered.
+
+:func:`robocal.calibration.reregister_base` fits only the rigid transform of the measuring
+frame (6 numbers). When the probe was also mounted again, its offset in the
+flange frame changed too; :func:`reregister_frames` fits both on a few poses of
+the new set-up -- the base (3 rotation + 3 translation) and the probe position
+in the flange frame (3), 9 numbers -- and keeps everything else the calibration
+identified (the MDH errors, the joint maps, the network). Units: mm and rad.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .._validate import check_int
+from ..kinematics.serial import check_joints, check_positions
+from .frames import _jacobian, _unpack, apply_frames, initial_frames, probe_positions
+from .hybrid import HybridCalibrationResult
+
+#: The parameters :func:`reregister_frames` fits, in its order.
+REGISTRATION_PARAMETERS = ("base_rx", "base_ry", "base_rz", "base_x", "base_y", "base_z",
+                           "tool_x", "tool_y", "tool_z")
+
+
+def _flange_poses(result, q) -> np.ndarray:
+    """(K, 4, 4): the model's probe position (training frame) with its flange rotation."""
+    if isinstance(result, HybridCalibrationResult):
+        lm = result.network.robot
+        flat = q
+        qq = flat if result.joint_map is None else flat + result.joint_map.offsets(flat)
+        T = lm.fk(qq)
+        T[:, :3, 3] = result.network.predict(flat) + result._map_shift(flat)
+        return T
+    return result.robot.fk(q)
+
+
+def reregister_frames(result, q, measured, max_nfev: int = 100):
+    """Re-fit the base frame and the probe position of a calibration on new poses.
+
+    The model's prediction ``p(q)`` and its flange rotation ``R_F(q)`` are kept;
+    the new measurements are ``m = R_B (p(q) + R_F(q) t) + b_B`` with the new
+    base ``(R_B, b_B)`` (6 numbers) and a probe shift ``t`` in the flange frame
+    (3 numbers), fitted by least squares (start: Kabsch alternated with the
+    linear solve for ``t``).
+
+    Parameters
+    ----------
+    result : CalibrationResult or HybridCalibrationResult
+        A calibration in its own training frame (a hybrid: the one
+        ``calibrate(method="hybrid")`` returned, not one already moved by
+        :func:`robocal.calibration.reregister_base`).
+    q : (K, n) array
+        Joints of the registration poses, rad; K >= 4 and varied enough in
+        orientation to fix the probe shift.
+    measured : (K, 3) array
+        Their measured positions in the new frame, mm.
+    max_nfev : int
+        Most evaluations of the least-squares refinement.
+
+    Returns
+    -------
+    The same type as ``result``, predicting in the new frame with the shifted
+    probe; ``info["registration"]`` (a ``CalibrationResult``) or the hybrid's
+    ``info["registration"]`` holds ``base`` (4, 4), ``tool_shift`` (3,) mm and
+    the registration ``rms`` (mm). A hybrid's joint map and network are kept
+    as they are (its ``parametric`` step stays in the training frame).
+
+    Examples
+    --------
+    >>> from robocal import ur10, calibrate, sample_joints
+    >>> r = ur10(); q = sample_joints(r, 40, rng=0)
+    >>> res = calibrate(r, q, r.fk(q)[:, :3, 3], method="lm")
+    >>> T = np.eye(4); T[:3, 3] = [10.0, 0, 0]
+    >>> new = r.fk(q) @ np.r_[0.0, 0, 5.0, 1.0]              # probe 5 mm along the flange z
+    >>> moved = reregister_frames(res, q[:8], new[:8, :3] + [10.0, 0, 0])
+    >>> bool(np.abs(moved.predict(q) - new[:, :3] - [10.0, 0, 0]).max() < 1e-6)
+    True
+    """
+    if not hasattr(result, "predict") or not hasattr(result, "robot"):
+        raise ValueError(f"result: expected a calibration result, got {type(result).__name__}")
+    max_nfev = check_int(max_nfev, "max_nfev", minimum=1)
+    if isinstance(result, HybridCalibrationResult) and not np.allclose(result.frame, np.eye(4)):
+        raise ValueError("result: this hybrid was already moved (reregister_base); pass the "
+                         "result calibrate returned")
+    if result.method in ("nn",):
+        raise ValueError("result: a pure network has no flange frame to shift the probe in")
+    n = result.robot.n_joints
+    q = check_joints(q, n, "q")
+    if q.ndim != 2 or len(q) < 4:
+        raise ValueError(f"q, measured: expected (K >= 4, {n}) rad and (K, 3) mm, got q of "
+                         f"shape {q.shape}")
+    m = check_positions(measured, len(q), "measured", f"positions ({len(q)}, 3) mm like q")
+    flange = _flange_poses(result, q)
+    base0, tool0 = initial_frames(flange, m)
+    R0 = base0[:3, :3]
+
+    def residual(x):
+        base, tool = _unpack(x, R0)
+        return (probe_positions(flange, base, tool) - m).ravel()
+
+    sol = least_squares(residual, np.concatenate([np.zeros(3), base0[:3, 3], tool0]),
+                        jac=lambda x: _jacobian(x, R0, flange), method="lm",
+                        max_nfev=max_nfev)
+    base, shift = _unpack(sol.x, R0)
+    rms = float(np.sqrt(np.mean(np.sum(sol.fun.reshape(-1, 3) ** 2, axis=1))))
+    reg = {"base": base, "tool_shift": shift, "rms": rms, "n": int(len(q)),
+           "parameters": REGISTRATION_PARAMETERS}
+    if isinstance(result, HybridCalibrationResult):
+        shifted = apply_frames(result.network.robot, np.eye(4), shift)
+        net = dataclasses.replace(result.network, robot=shifted)
+        return dataclasses.replace(result, robot=apply_frames(shifted, base, np.zeros(3)),
+                                   network=net, frame=base,
+                                   info={**result.info, "registration": reg})
+    return dataclasses.replace(result, robot=apply_frames(result.robot, base, shift),
+                               info={**result.info, "registration": reg})

@@ -1,0 +1,520 @@
+"""Two real-coded genetic algorithms (minimisation): robocal's and the paper's.
+
+:func:`evolve` is robocal's GA. It is *not* the paper's algorithm; its loop is ::
+
+    population = initialise()                          # uniform in the bounds
+    fitness    = evaluate(population)
+    repeat until a stopping rule fires:
+        parents  = selection(population, fitness)      # tournaments
+        children = recombination(parents)              # blend / line / SBX
+        children = mutation(children, step)            # Gaussian, adaptive step
+        fitness_children = evaluate(children)
+        population = elitism(population, children)     # keep the best
+
+It departs from the pseudocode of Turković, Švaco and Jerbić (2020, Sect. 2)
+in the operator order (recombination before mutation, where the paper
+mutates the selected individuals and then recombines them), in keeping an
+elite, and in its mutation step, which follows the population's spread and
+adapts to the success of the elite. Used for calibration
+(:func:`robocal.calibrate` with ``method="ga"``) it searches, by default,
+Jacobian-whitened identifiable coordinates instead of the 24 table errors,
+which needs the identification Jacobian of the nominal model.
+
+:func:`evolve_paper` is the paper's GA as literally as its text allows: the
+genes are the raw unknowns, initialised uniformly in ``[1e-8, 1e-2]``
+(Sect. 3), a population of 30, and per generation selection -> mutation ->
+recombination -> evaluation, the new population replacing the old one
+(:data:`robocal.paper.GA_OPERATOR_ORDER`); no elitism and a fixed mutation
+step, because the paper mentions neither. What the paper leaves open (the
+kinds of selection, crossover and mutation, and their sizes) is a documented
+choice of ours (:data:`PAPER_GA_DEFAULTS`).
+
+The operators carry DEAP-like names (``sel_tournament``, ``cx_blend``,
+``cx_sbx``, ``mut_gaussian``) but work on whole populations at once: a
+population is an array ``(pop, genes)`` and ``evaluate`` receives the whole
+array and returns ``(pop,)`` fitness values, so one batched model call (or a
+parallel ``map``, see :func:`mapped`) scores a generation.
+
+In :func:`evolve` the mutation step is tied to the population: per gene it
+is a multiplier times the population's spread (standard deviation), so it
+shrinks as the population converges.  The multiplier adapts to the success
+of the elite: it grows after a generation whose best child beat the best
+individual so far and shrinks otherwise (Rechenberg's 1/5th success rule is
+available too).  Without this feedback (a fixed, decaying step) the GA
+stalls far from the optimum on badly conditioned problems such as robot
+calibration.
+
+Genes are in whatever units ``evaluate`` expects; bounds have the same units.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_array, check_choice, check_float, check_int, check_rng
+from .operators import (
+    CROSSOVERS,
+    cx_blend,
+    cx_line,
+    cx_sbx,
+    cx_uniform,
+    init_uniform,
+    mapped,
+    mut_correlated,
+    mut_gaussian,
+    one_fifth_rule,
+    repair_reflect,
+    sel_best,
+    sel_tournament,
+    sel_truncation,
+)
+
+__all__ = [
+    "GAOptions", "GAResult", "evolve", "evolve_paper", "PAPER_GA_DEFAULTS", "mapped",
+    "init_uniform", "sel_tournament", "sel_truncation", "sel_best", "cx_blend", "cx_line",
+    "cx_sbx", "cx_uniform", "mut_gaussian", "mut_correlated", "repair_reflect",
+    "one_fifth_rule",
+]
+
+
+# --------------------------------------------------------------------------- the loop
+@dataclass(frozen=True)
+class GAOptions:
+    """Settings of :func:`evolve`.
+
+    Attributes
+    ----------
+    population : int
+        Individuals per generation (the paper: 30).
+    generations, max_seconds, target : int, float, float or None
+        Stopping rules; the first to fire wins. ``target`` stops when the
+        best fitness is <= target. With none of the three, ``generations``
+        defaults to 1000.
+    patience, rtol : int or None, float
+        Convergence: stop when the best fitness improved by less than
+        ``rtol`` (relative) over the last ``patience`` generations, or when
+        the step fell below ``min_step`` (relative to the bounds).
+        ``patience=None`` switches the rule off.
+    elite : int
+        Best individuals copied unchanged into the next generation.
+    tournsize, crossover, cx_prob, alpha, eta
+        Tournament size; crossover ("line", "blend", "sbx") and its
+        probability and shape parameters.
+    mut_prob : float
+        Per-gene mutation probability.
+    mutation : str
+        "gaussian" (independent genes, sigma = step x the population's
+        spread per gene) or "correlated" (:func:`mut_correlated`).
+    step : float
+        Initial step multiplier.
+    adapt : str
+        How the step follows progress: "elite" (default) multiplies it by
+        ``1/factor`` after a generation whose best child beat the elite, by
+        ``factor`` otherwise (a 1/2 success rule on the elite); "one_fifth"
+        is Rechenberg's rule on the fraction of children that beat their
+        better parent; "decay" is the fixed schedule ``step * decay**generation``
+        times the bound width (no feedback; the plain GA that stalls).
+    spread_weight : float
+        1 scales the Gaussian sigma by the population spread per gene, 0 by
+        the bound width.
+    """
+
+    population: int = 30
+    generations: int | None = None
+    max_seconds: float | None = None
+    target: float | None = None
+    patience: int | None = 200
+    rtol: float = 1e-6
+    min_step: float = 1e-14
+    elite: int = 2
+    tournsize: int = 3
+    crossover: str = "blend"
+    cx_prob: float = 0.9
+    alpha: float = 0.3
+    eta: float = 15.0
+    mut_prob: float = 1.0
+    step: float = 0.05
+    adapt: str = "elite"
+    mutation: str = "gaussian"
+    decay: float = 0.99
+    factor: float = 0.85
+    spread_weight: float = 1.0
+
+    def __post_init__(self):
+        ints = {"population": (2, False), "generations": (0, True), "patience": (1, True),
+                "elite": (0, False), "tournsize": (1, False)}
+        for name, (low, none) in ints.items():
+            object.__setattr__(self, name, check_int(getattr(self, name), name, minimum=low,
+                                                     allow_none=none))
+        floats = {"max_seconds": (0, None, True, True), "target": (None, None, False, True),
+                  "rtol": (0, None, False, False), "min_step": (0, None, False, False),
+                  "cx_prob": (0, 1, False, False), "alpha": (0, None, False, False),
+                  "eta": (0, None, False, False), "mut_prob": (0, 1, False, False),
+                  "step": (0, None, True, False), "decay": (0, 1, True, False),
+                  "factor": (0, None, True, False), "spread_weight": (0, 1, False, False)}
+        for name, (low, high, strict, none) in floats.items():
+            object.__setattr__(self, name, check_float(getattr(self, name), name, minimum=low,
+                                                       maximum=high, strict=strict,
+                                                       allow_none=none))
+        check_choice(self.crossover, "crossover", sorted(CROSSOVERS))
+        check_choice(self.adapt, "adapt", ("one_fifth", "elite", "decay"))
+        check_choice(self.mutation, "mutation", ("gaussian", "correlated"))
+
+
+@dataclass(frozen=True)
+class GAResult:
+    """Outcome of :func:`evolve`.
+
+    Attributes
+    ----------
+    best : (genes,) array
+        Best individual.
+    fitness : float
+        Its fitness.
+    history : dict of per-generation arrays
+        Generation 0 is the initial population: "best", "mean", "step",
+        "seconds", and "monitor" when a monitor callable was given.
+    generations, evaluations, seconds, stop_reason
+        Counts, wall time and why it stopped ("generations", "max_seconds",
+        "target", "converged").
+    """
+
+    best: np.ndarray
+    fitness: float
+    history: dict = field(repr=False)
+    generations: int
+    evaluations: int
+    seconds: float
+    stop_reason: str
+
+
+def _mutation_sigma(pop, step, width, opts):
+    """Per-gene Gaussian sigma: step x (bound width, blended with spread)."""
+    if opts.adapt == "decay":
+        return step * width
+    spread = pop.std(axis=0)
+    scale = opts.spread_weight * spread + (1 - opts.spread_weight) * width
+    return step * np.maximum(scale, 1e-300)
+
+
+def _select(fit, opts, rng):
+    """Selection: parent index pairs (pairs, 2) from tournaments."""
+    pairs = (opts.population - opts.elite + 1) // 2
+    return sel_tournament(fit, 2 * pairs, opts.tournsize, rng).reshape(pairs, 2)
+
+
+def _recombine(pop, pairs, opts, rng):
+    """Recombination: children of each pair (crossover with prob. ``cx_prob``)."""
+    a, b = pop[pairs[:, 0]], pop[pairs[:, 1]]
+    extra = opts.eta if opts.crossover == "sbx" else opts.alpha
+    c1, c2 = CROSSOVERS[opts.crossover](a, b, extra, rng)
+    keep = rng.random((len(pairs), 1)) < opts.cx_prob
+    children = np.concatenate([np.where(keep, c1, a), np.where(keep, c2, b)])
+    return children[: opts.population - opts.elite]
+
+
+def _mutate(children, pop, step, lower, upper, opts, rng):
+    """Mutation with the current step, then repair into the bounds."""
+    if opts.mutation == "correlated":
+        children = mut_correlated(children, pop, step, rng)
+    else:
+        sigma = _mutation_sigma(pop, step, upper - lower, opts)
+        children = mut_gaussian(children, sigma, opts.mut_prob, rng)
+    return repair_reflect(children, lower, upper)
+
+
+def _parent_fitness(fit, pairs, n_child):
+    """Fitness of the better parent of each child (for the 1/5th rule)."""
+    better = np.minimum(fit[pairs[:, 0]], fit[pairs[:, 1]])
+    return np.concatenate([better, better])[:n_child]
+
+
+def _adapt_step(step, child_fit, parent_fit, best, opts):
+    """New mutation step after one generation."""
+    if opts.adapt == "decay":
+        return step * opts.decay
+    if opts.adapt == "elite":
+        return step / opts.factor if child_fit.min() < best else step * opts.factor
+    return one_fifth_rule(step, float(np.mean(child_fit < parent_fit)), factor=opts.factor)
+
+
+def _elitism(pop, fit, children, child_fit, elite):
+    """Next generation: the ``elite`` best old ones plus all children."""
+    keep = sel_best(fit, elite)
+    return (np.concatenate([pop[keep], children]),
+            np.concatenate([fit[keep], child_fit]))
+
+
+def _stop_reason(gen, seconds, best, step, opts, generations):
+    """Name of the stopping rule that fires now, or None."""
+    if opts.target is not None and best[-1] <= opts.target:
+        return "target"
+    if generations is not None and gen >= generations:
+        return "generations"
+    if opts.max_seconds is not None and seconds >= opts.max_seconds:
+        return "max_seconds"
+    if step < opts.min_step:
+        return "converged"
+    p = opts.patience
+    if p is not None and len(best) > p and best[-p - 1] - best[-1] <= opts.rtol * best[-p - 1]:
+        return "converged"
+    return None
+
+
+def _check(lower, upper, opts):
+    lower = check_array(lower, "lower", what="bounds").ravel()
+    upper = check_array(upper, "upper", what="bounds").ravel()
+    if lower.size == 0:
+        raise ValueError("lower, upper: expected at least one gene, got empty bounds")
+    if lower.shape != upper.shape or not np.all(upper > lower):
+        raise ValueError("bounds: lower and upper must have the same shape (genes,) "
+                         "with upper > lower everywhere")
+    if opts.population < opts.elite + 2 or opts.elite < 0:
+        raise ValueError(f"population={opts.population} must be >= elite + 2 "
+                         f"(elite={opts.elite})")
+    if (opts.crossover not in CROSSOVERS or opts.adapt not in ("one_fifth", "elite", "decay")
+            or opts.mutation not in ("gaussian", "correlated")):
+        raise ValueError(f"crossover must be one of {sorted(CROSSOVERS)}, adapt 'elite', "
+                         "'one_fifth' or 'decay', mutation 'gaussian' or 'correlated'")
+    return lower, upper
+
+
+def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, **options):
+    """Minimise ``evaluate`` with robocal's genetic algorithm (module docstring).
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``(pop, genes) -> (pop,)`` fitness (lower is better), a whole
+        population per call.
+    lower, upper : array_like, (genes,)
+        Search bounds (gene units).
+    rng : seed or numpy Generator
+    monitor : callable, optional
+        ``best (genes,) -> float`` recorded each generation (e.g. a
+        validation error).
+    initial : array_like, (k, genes), optional
+        Individuals placed in the initial population (the rest uniform).
+    **options
+        Fields of :class:`GAOptions`.
+
+    Returns
+    -------
+    GAResult
+
+    Examples
+    --------
+    >>> sphere = lambda p: np.sum(p ** 2, axis=1)
+    >>> res = evolve(sphere, [-1] * 3, [1] * 3, rng=1, target=1e-8)
+    >>> res.fitness <= 1e-8
+    True
+    """
+    if not callable(evaluate):
+        raise ValueError(f"evaluate: expected a callable (pop, genes) -> (pop,), "
+                         f"got {type(evaluate).__name__}")
+    unknown = sorted(set(options) - set(GAOptions.__dataclass_fields__))
+    if unknown:
+        raise ValueError(f"options: unknown option(s) {unknown}; valid are the GAOptions "
+                         f"fields {sorted(GAOptions.__dataclass_fields__)}")
+    opts = GAOptions(**options)
+    lower, upper = _check(lower, upper, opts)
+    rng = check_rng(rng)
+    generations = opts.generations
+    if generations is None and opts.max_seconds is None and opts.target is None:
+        generations = 1000
+    t0 = time.perf_counter()
+    pop = init_uniform(lower, upper, opts.population, rng)
+    if initial is not None:
+        init = np.atleast_2d(np.asarray(initial, float))[: opts.population]
+        pop[: len(init)] = np.clip(init, lower, upper)
+    fit = np.asarray(evaluate(pop), float)
+    step, evaluations = opts.step, opts.population
+    hist = {"best": [fit.min()], "mean": [fit.mean()], "step": [step],
+            "seconds": [time.perf_counter() - t0]}
+    if monitor is not None:
+        hist["monitor"] = [float(monitor(pop[np.argmin(fit)]))]
+    gen, reason = 0, _stop_reason(0, 0.0, hist["best"], step, opts, generations)
+    while reason is None:
+        pairs = _select(fit, opts, rng)                                   # selection
+        children = _recombine(pop, pairs, opts, rng)                      # recombination
+        children = _mutate(children, pop, step, lower, upper, opts, rng)  # mutation
+        child_fit = np.asarray(evaluate(children), float)                 # evaluation
+        evaluations += len(children)
+        step = _adapt_step(step, child_fit, _parent_fitness(fit, pairs, len(children)),
+                           fit.min(), opts)                              # adapt the step
+        pop, fit = _elitism(pop, fit, children, child_fit, opts.elite)    # elitism
+        gen += 1
+        seconds = time.perf_counter() - t0
+        _record(hist, fit, step, seconds, monitor, pop)
+        reason = _stop_reason(gen, seconds, hist["best"], step, opts, generations)
+    i = int(np.argmin(fit))
+    return GAResult(best=pop[i].copy(), fitness=float(fit[i]),
+                    history={k: np.asarray(v) for k, v in hist.items()},
+                    generations=gen, evaluations=evaluations,
+                    seconds=time.perf_counter() - t0, stop_reason=reason)
+
+
+def _record(hist, fit, step, seconds, monitor, pop):
+    """Append one generation to the history lists."""
+    hist["best"].append(fit.min())
+    hist["mean"].append(fit.mean())
+    hist["step"].append(step)
+    hist["seconds"].append(seconds)
+    if monitor is not None:
+        hist["monitor"].append(float(monitor(pop[np.argmin(fit)])))
+
+
+# --------------------------------------------------------------------------- the paper's GA
+#: Settings of :func:`evolve_paper`. From the paper: ``population`` 30 and
+#: ``init_range`` [1e-8, 1e-2] (Sect. 3). Ours, because the paper gives none:
+#: ``n_best`` (truncation selection of the best half), ``sigma`` (a fixed Gaussian
+#: mutation step in gene units, 1 % of the initialisation width), ``mut_prob``
+#: (every gene mutates) and ``cx_indpb`` (uniform crossover of consecutive pairs).
+PAPER_GA_DEFAULTS = {"population": 30, "init_range": (1e-8, 1e-2), "n_best": 15,
+                     "sigma": 1e-4, "mut_prob": 1.0, "cx_indpb": 0.5}
+
+
+def evolve_paper(evaluate, genes, rng=None, generations=1000, population=30,
+                 init_range=(1e-8, 1e-2), n_best=None, sigma=1e-4, mut_prob=1.0,
+                 cx_indpb=0.5, target=None, max_seconds=None, monitor=None,
+                 monitor_every=1, monitor_target=None) -> GAResult:
+    """Minimise ``evaluate`` with the paper's GA, read literally (module docstring).
+
+    Generation ``t`` (the pseudocode of Sect. 2):
+
+    1. selection: ``P'`` -- ``population`` individuals drawn uniformly from the
+       ``n_best`` best of ``P(t-1)`` (truncation: "the selected individuals are
+       the best performing ones", Sect. 2);
+    2. mutation: ``P''`` -- Gaussian noise ``N(0, sigma^2)`` added to each gene
+       of ``P'`` with probability ``mut_prob`` (a fixed step: no adaptation);
+    3. recombination: ``P'''`` -- uniform crossover of consecutive pairs of
+       ``P''`` (each gene swapped with probability ``cx_indpb``);
+    4. evaluation of ``P'''``, which becomes ``P(t)`` (no elitism).
+
+    The genes are the unknowns themselves (no encoding, no Jacobian); only the
+    initial population is confined to ``init_range``, later generations are
+    unbounded.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``(pop, genes) -> (pop,)`` fitness, lower is better.
+    genes : int
+        Number of genes (24 for the KR 6's MDH errors).
+    rng : seed or numpy Generator
+    generations : int
+        ``T`` of the pseudocode: the most generations.
+    population : int
+        Individuals per generation, even (the paper: 30).
+    init_range : (low, high)
+        Uniform initialisation range of every gene (the paper: [1e-8, 1e-2]).
+    n_best, sigma, mut_prob, cx_indpb
+        Operator settings the paper does not give (:data:`PAPER_GA_DEFAULTS`);
+        ``n_best`` defaults to half the population.
+    target : float, optional
+        Stop once the best fitness of a generation is <= ``target``.
+    max_seconds : float, optional
+        Stop after this wall-clock time.
+    monitor : callable, optional
+        ``individual (genes,) -> float`` evaluated on the generation's best
+        individual every ``monitor_every`` generations (e.g. a test error).
+    monitor_target : float, optional
+        Stop once a monitored value is <= ``monitor_target`` (to count the
+        generations until, e.g., the test error reaches a given value).
+
+    Returns
+    -------
+    GAResult
+        ``best``/``fitness``: the best individual ever evaluated (the last
+        population need not hold it, there being no elitism). ``history``:
+        per generation (0 = the initial population) "best" (best fitness of
+        that generation, not monotone), "mean", "seconds"; with a monitor
+        also "monitor_generation" and "monitor" (the checked generations).
+        ``stop_reason``: "generations", "target", "monitor_target" or
+        "max_seconds".
+
+    Examples
+    --------
+    >>> sphere = lambda p: np.sum((p - 0.005) ** 2, axis=1)
+    >>> res = evolve_paper(sphere, 3, rng=0, generations=300)
+    >>> bool(res.fitness < 1e-3 * res.history["best"][0])
+    True
+    """
+    if not callable(evaluate):
+        raise ValueError(f"evaluate: expected a callable (pop, genes) -> (pop,), "
+                         f"got {type(evaluate).__name__}")
+    genes = check_int(genes, "genes", minimum=1)
+    generations = check_int(generations, "generations", minimum=0)
+    population = check_int(population, "population", minimum=2)
+    n_best = population // 2 if n_best is None else check_int(n_best, "n_best", minimum=1)
+    target = check_float(target, "target", allow_none=True)
+    max_seconds = check_float(max_seconds, "max_seconds", minimum=0, strict=True,
+                              allow_none=True, unit="s")
+    monitor_target = check_float(monitor_target, "monitor_target", allow_none=True)
+    sigma = check_float(sigma, "sigma", minimum=0)
+    mut_prob = check_float(mut_prob, "mut_prob", minimum=0, maximum=1)
+    cx_indpb = check_float(cx_indpb, "cx_indpb", minimum=0, maximum=1)
+    monitor_every = check_int(monitor_every, "monitor_every", minimum=1)
+    if genes < 1 or generations < 0 or population < 2 or population % 2:
+        raise ValueError(f"genes >= 1, generations >= 0 and an even population >= 2 expected, "
+                         f"got {genes}, {generations}, {population}")
+    if not 1 <= n_best <= population:
+        raise ValueError(f"n_best: expected 1 <= n_best <= population, got {n_best}")
+    low, high = (float(v) for v in init_range)
+    if not (np.isfinite(low) and np.isfinite(high) and high > low):
+        raise ValueError(f"init_range: expected finite (low, high) with high > low, "
+                         f"got {init_range}")
+    if not (sigma >= 0 and 0 <= mut_prob <= 1 and 0 <= cx_indpb <= 1 and int(monitor_every) >= 1):
+        raise ValueError("sigma >= 0, 0 <= mut_prob <= 1, 0 <= cx_indpb <= 1 and "
+                         "monitor_every >= 1 expected")
+    rng = check_rng(rng)
+    t0 = time.perf_counter()
+    # population initialisation P(0), uniform in init_range
+    pop = init_uniform(np.full(genes, low), np.full(genes, high), population, rng)
+    fit = np.asarray(evaluate(pop), float)  # evaluation of P(0)
+    i = int(np.argmin(fit))
+    best, best_fit = pop[i].copy(), float(fit[i])
+    hist = {"best": [fit[i]], "mean": [fit.mean()], "seconds": [time.perf_counter() - t0]}
+    mon_gen, mon_val = [], []
+
+    def check(t, pop, fit):
+        """Monitor the generation's best; the stop reason it gives, or None."""
+        if monitor is None or t % monitor_every:
+            return None
+        mon_gen.append(t)
+        mon_val.append(float(monitor(pop[int(np.argmin(fit))])))
+        hit = monitor_target is not None and mon_val[-1] <= monitor_target
+        return "monitor_target" if hit else None
+
+    t, reason = 0, check(0, pop, fit)
+    if reason is None and target is not None and best_fit <= target:
+        reason = "target"
+    while reason is None and t < generations:  # while t < T
+        t += 1
+        parents = pop[sel_truncation(fit, population, n_best, rng)]  # P'(t): selection of P(t-1)
+        mutated = mut_gaussian(parents, sigma, mut_prob, rng)  # P''(t): mutation of P'(t)
+        c1, c2 = cx_uniform(mutated[0::2], mutated[1::2], cx_indpb, rng)  # recombination of P''(t)
+        pop = np.empty_like(mutated)  # P(t) = P'''(t): the whole population is replaced
+        pop[0::2], pop[1::2] = c1, c2
+        fit = np.asarray(evaluate(pop), float)  # evaluation of P'''(t)
+        i = int(np.argmin(fit))
+        if fit[i] < best_fit:
+            best, best_fit = pop[i].copy(), float(fit[i])
+        seconds = time.perf_counter() - t0
+        hist["best"].append(fit[i])
+        hist["mean"].append(fit.mean())
+        hist["seconds"].append(seconds)
+        reason = check(t, pop, fit)
+        if reason is None and target is not None and fit[i] <= target:
+            reason = "target"
+        if reason is None and max_seconds is not None and seconds >= max_seconds:
+            reason = "max_seconds"
+    history = {k: np.asarray(v, float) for k, v in hist.items()}
+    if monitor is not None:
+        history["monitor_generation"] = np.asarray(mon_gen, int)
+        history["monitor"] = np.asarray(mon_val, float)
+    return GAResult(best=best, fitness=best_fit, history=history, generations=t,
+                    evaluations=population * (t + 1), seconds=time.perf_counter() - t0,
+                    stop_reason=reason or "generations")

@@ -1,0 +1,134 @@
+"""The nominal Universal Robots UR10 (mm, rad), and the standard-DH chain it comes from.
+
+Universal Robots publish the UR10's kinematics in the *standard*
+(distal) Denavit-Hartenberg convention, one factor per joint
+
+    A_i = Rz(theta_i) · Tz(d_i) · Tx(a_i) · Rx(alpha_i),
+
+with d1 = 127.3, a2 = -612, a3 = -572.3, d4 = 163.941, d5 = 115.7,
+d6 = 92.2 mm (all other a, d zero) and alpha = (pi/2, 0, 0, pi/2, -pi/2, 0).
+robocal uses Craig's modified DH (:mod:`robocal.kinematics`). Since
+``Tx(a)`` and ``Rx(alpha)`` commute, the product regroups exactly:
+
+    A_1 ... A_6 = [Rz Tz]_1 · [Tx(a_1) Rx(alpha_1) Rz Tz]_2 · ... · [Tx(a_5) Rx(alpha_5) Rz Tz]_6
+                  · Tx(a_6) Rx(alpha_6),
+
+so MDH row ``i`` is ``(alpha_{i-1}, a_{i-1}, 0, d_i)`` from the standard
+table's previous row (row 1 is ``(0, 0, 0, d_1)``), and the flange frame is
+the standard table's last ``Tx(a_6) Rx(alpha_6)`` = identity. The flange
+frame is therefore UR's DH frame 6 (the tool flange, z along the wrist-3
+axis), expressed in UR's DH base frame (the controller's "base", which is
+ROS ``base_link`` turned by pi about z). No rounding enters the conversion.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import as_real, check_array
+from .serial import SerialRobot
+
+#: Universal Robots' standard DH table of the UR10: rows (theta_offset rad, d mm, a mm, alpha rad)
+UR10_DH = np.array([[0.0, 127.3, 0.0, np.pi / 2],
+                    [0.0, 0.0, -612.0, 0.0],
+                    [0.0, 0.0, -572.3, 0.0],
+                    [0.0, 163.941, 0.0, np.pi / 2],
+                    [0.0, 115.7, 0.0, -np.pi / 2],
+                    [0.0, 92.2, 0.0, 0.0]])
+UR10_LIMITS = np.tile([-2 * np.pi, 2 * np.pi], (6, 1))  # rad, every joint +-360 deg
+#: ROS ``base_link`` <- UR's DH base: a half turn about z. The commanded poses
+#: of the ipa-robot-accuracy data are given in ``base_link``.
+UR10_ROS_BASE = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def standard_dh_transform(theta, d, a, alpha) -> np.ndarray:
+    """One standard-DH factor ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``, element-wise -> (..., 4, 4).
+
+    Angles in rad, lengths in mm.
+
+    >>> standard_dh_transform(0.0, 5.0, 10.0, 0.0)[:3, 3] + 0.0
+    array([10.,  0.,  5.])
+    """
+    theta, d, a, alpha = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                               for x in (theta, d, a, alpha)))
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, :] = np.stack([ct, -st * ca, st * sa, a * ct], axis=-1)
+    T[..., 1, :] = np.stack([st, ct * ca, -ct * sa, a * st], axis=-1)
+    T[..., 2, :] = np.stack([0 * ct, sa, ca, d], axis=-1)
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def standard_dh_fk(dh, q) -> np.ndarray:
+    """Forward kinematics of a standard-DH table: product of :func:`standard_dh_transform`.
+
+    Parameters
+    ----------
+    dh : (n, 4) array
+        Rows (theta_offset rad, d mm, a mm, alpha rad), e.g. :data:`UR10_DH`.
+    q : (..., n) array
+        Joint values, rad (theta_i = q_i + theta_offset_i).
+
+    Returns
+    -------
+    (..., 4, 4) flange poses in the DH base frame, mm.
+
+    >>> standard_dh_fk(UR10_DH, np.zeros(6))[:3, 3].round(9) + 0.0
+    array([-1184.3  ,  -256.141,    11.6  ])
+    """
+    dh = check_array(dh, "dh", (None, 4), what="a standard-DH table", unit="(rad, mm, mm, rad)")
+    q = as_real(q, "q", "joints (..., n) rad")
+    if dh.ndim != 2 or dh.shape[1] != 4 or q.shape[-1:] != (dh.shape[0],):
+        raise ValueError(f"dh, q: expected a (n, 4) table and joints (..., n) rad, got "
+                         f"{dh.shape} and {q.shape}")
+    A = standard_dh_transform(q + dh[:, 0], dh[:, 1], dh[:, 2], dh[:, 3])
+    T = A[..., 0, :, :]
+    for i in range(1, dh.shape[0]):
+        T = T @ A[..., i, :, :]
+    return T
+
+
+def standard_to_mdh(dh) -> tuple[np.ndarray, np.ndarray]:
+    """Exact standard-DH -> modified-DH conversion (see the module docstring).
+
+    Parameters
+    ----------
+    dh : (n, 4) array
+        Standard rows (theta_offset rad, d mm, a mm, alpha rad).
+
+    Returns
+    -------
+    mdh : (n, 4) array
+        Rows (alpha_{i-1} rad, a_{i-1} mm, theta_offset_i rad, d_i mm).
+    flange : (4, 4) array
+        ``Tx(a_n) Rx(alpha_n)`` of the last standard row, mm.
+    """
+    dh = check_array(dh, "dh", (None, 4), what="a standard-DH table", unit="(rad, mm, mm, rad)",
+                     min_rows=1)
+    mdh = np.zeros_like(dh)
+    mdh[:, 2], mdh[:, 3] = dh[:, 0], dh[:, 1]
+    mdh[1:, 0], mdh[1:, 1] = dh[:-1, 3], dh[:-1, 2]
+    a, alpha = dh[-1, 2], dh[-1, 3]
+    flange = np.array([[1.0, 0.0, 0.0, a],
+                       [0.0, np.cos(alpha), -np.sin(alpha), 0.0],
+                       [0.0, np.sin(alpha), np.cos(alpha), 0.0],
+                       [0.0, 0.0, 0.0, 1.0]])
+    return mdh, flange
+
+
+def ur10() -> SerialRobot:
+    """The nominal UR10 from Universal Robots' published standard DH parameters.
+
+    Converted exactly to robocal's modified DH (:func:`standard_to_mdh`):
+    base = identity (UR's DH base frame), flange = identity (UR's DH frame 6,
+    the tool flange), joint signs all +1 (the controller's joint values are
+    the DH angles), joint limits +-2 pi rad on every joint. mm, rad.
+
+    At q = 0 the arm lies stretched along -x: flange at
+    (a2 + a3, -(d4 + d6), d1 - d5) = (-1184.3, -256.141, 11.6) mm.
+
+    >>> ur10().fk(np.zeros(6))[:3, 3].round(9) + 0.0
+    array([-1184.3  ,  -256.141,    11.6  ])
+    """
+    mdh, flange = standard_to_mdh(UR10_DH)
+    return SerialRobot(mdh, np.eye(4), flange, UR10_LIMITS, np.ones(6), "Universal Robots UR10")

@@ -1,0 +1,25 @@
+"""Feed-forward networks (torch): the paper's MLP and its training, networks
+trained in batches, the network search, sequence models and a Gaussian process.
+"""
+from .batched import BatchedNetworks, batch_key, train_batched, train_sequential
+from .gp import GaussianProcess, coverage, ensemble_spread, fit_gp, rbf_kernel
+from .mlp import (
+                  NetworkConfig,
+                  Normalizer,
+                  TrainedNetwork,
+                  TrainingHistory,
+                  build_mlp,
+                  mse,
+                  torch_generator,
+                  train_network,
+)
+from .search import SearchResult, SearchSpace, config_seed, search_networks, split_validation
+from .sequence import (
+                  SequenceModel,
+                  commanded_directions,
+                  direction_features,
+                  fit_sequence,
+                  sequence_windows,
+)
+
+__all__ = ['batch_key', 'BatchedNetworks', 'build_mlp', 'commanded_directions', 'config_seed', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse', 'NetworkConfig', 'Normalizer', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_sequential', 'TrainedNetwork', 'TrainingHistory']

@@ -1,0 +1,582 @@
+"""A genetic algorithm that tunes the network's hyperparameters (the paper's Fig. 6).
+
+The genome is mixed -- integers (hidden layers, neurons per layer, the epochs
+cap), categories (activation, optimizer, loss, batch size, normalisation
+range) and a log-scaled real (learning rate). A genome is a point of
+``[0, 1]^k`` that :class:`SearchSpace` decodes into a
+:class:`robocal.NetworkConfig`:
+
+* a category of ``K`` choices is ``min(floor(u K), K - 1)``;
+* an integer in ``[lo, hi]`` is ``round(lo (hi / lo)^u)`` (log-uniform);
+* the learning rate is ``lo (hi / lo)^u``, rounded to 3 significant digits.
+
+:meth:`SearchSpace.encode` is the inverse on decoded configurations.
+
+The fitness of a genome is the validation MSE (mm^2, mean squared distance
+over the output columns) of its network trained *to convergence* -- the
+stopping rule of :func:`robocal.train_network` (a holdout carved from the
+training rows, patience, best weights restored; the ``epochs`` gene is the
+cap) -- on validation rows the caller carves from the training data, never
+a test error. A generation's networks are grouped by batch size (and
+:func:`robocal.nn.batch_key`) and each group trains as one batched
+model (members of different depths, widths and activations together). The groups
+are the tasks of :func:`robocal.parallel.run_tasks`: ``executor=`` (a
+``concurrent.futures`` executor or a ``dask.distributed.Client``) spreads a
+generation over processes or a cluster (``max_group`` splits large groups into
+more tasks); a ``map``-like callable (``map=pool.map``) still works. Each configuration
+trains with a seed derived from the configuration itself and the search's
+seed, so its fitness does not depend on the executor or the generation (nor,
+beyond ~1e-9 of batched arithmetic, on the grouping), and configurations seen
+before are not trained again.
+
+The GA (:func:`search_networks`) keeps the paper's operator order (Sect. 2
+pseudocode: selection, mutation, recombination) and is built not to collapse
+onto copies of its best individual, which a mutation tied to the population's
+spread does on a genome of categories:
+
+* **categorical genes mutate by random reset** (a new uniformly drawn choice
+  with probability ``p_reset``), numeric genes by a Gaussian of fixed width
+  ``sigma`` (in gene units) -- neither shrinks as the population agrees;
+* **niching by uniqueness**: a child that decodes to a configuration already in
+  the population or among its siblings is mutated again (up to ``retries``
+  times), so a generation holds distinct networks;
+* **restarts**: when the population holds fewer than ``min_genotypes``
+  distinct categorical genotypes (layers, activation, optimizer, loss, batch
+  size, range), everything but the elite is drawn anew.
+
+Per generation the history records the diversity: distinct categorical
+genotypes, distinct configurations and the mean spread (standard deviation)
+of the genes.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_float, check_int, check_rng
+from ..ga.operators import sel_best, sel_tournament
+from ..parallel import _check_executor, run_tasks
+from . import mlp as N
+from .batched import batch_key, train_batched
+
+log = logging.getLogger(__name__)
+
+PENALTY = 1e12  # fitness (mm^2) of a network whose validation error is NaN/inf
+
+
+def _log_int(u: float, lo: int, hi: int) -> int:
+    return int(min(hi, max(lo, round(lo * (hi / lo) ** u))))
+
+
+def _log_int_gene(v: int, lo: int, hi: int) -> float:
+    return 0.0 if hi == lo else math.log(v / lo) / math.log(hi / lo)
+
+
+def _category(u: float, k: int) -> int:
+    return min(int(u * k), k - 1)
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """The hyperparameters the GA tunes and their ranges.
+
+    Attributes
+    ----------
+    layers, neurons, epochs : (int, int)
+        Inclusive ranges of hidden layers, neurons per hidden layer and epochs
+        (neurons and epochs log-uniform).
+    activations, optimizers, losses : tuple of str
+        Names from :data:`robocal.nn.mlp.ACTIVATIONS`, ``OPTIMIZERS``, ``LOSSES``.
+    batch_sizes : tuple of int
+    norm_ranges : tuple of (float, float)
+        Min-max normalisation targets.
+    learning_rate : (float, float)
+        Range of the initial learning rate (log-uniform).
+    base : NetworkConfig
+        Everything not searched (output activation, decay and its floor, the
+        stopping rule's holdout, patience and min_delta, dtype).
+
+    Examples
+    --------
+    >>> space = SearchSpace(layers=(1, 2))
+    >>> space.n_genes
+    10
+    >>> space.decode(space.encode(N.NetworkConfig(hidden=(8,), epochs=500))).hidden
+    (8,)
+    """
+
+    layers: tuple = (1, 3)
+    neurons: tuple = (4, 64)
+    activations: tuple = ("tanh", "relu", "sigmoid", "elu", "softplus")
+    optimizers: tuple = ("adam", "adamw", "rmsprop", "sgd")
+    losses: tuple = ("mae", "mse", "huber")
+    batch_sizes: tuple = (16, 32, 64, 128)
+    norm_ranges: tuple = ((-1.0, 1.0), (0.0, 1.0), (-0.5, 0.5))
+    epochs: tuple = (100, 1000)
+    learning_rate: tuple = (1e-4, 3e-2)
+    base: N.NetworkConfig = N.NetworkConfig()
+
+    def __post_init__(self):
+        for name, valid in (("activations", N.ACTIVATIONS), ("optimizers", N.OPTIMIZERS),
+                            ("losses", N.LOSSES)):
+            values = tuple(getattr(self, name))
+            if not values:
+                raise ValueError(f"{name}: expected at least one choice")
+            for v in values:
+                if v not in valid:
+                    raise ValueError(f"{name}: unknown value {v!r}; valid choices are {sorted(valid)}")
+            object.__setattr__(self, name, values)
+        if "lbfgs" in self.optimizers:
+            raise ValueError("optimizers: 'lbfgs' (full-batch, line search) is not batched; "
+                             "the search trains mini-batch optimizers only")
+        for name in ("layers", "neurons", "epochs"):
+            lo, hi = (int(v) for v in getattr(self, name))
+            if not 1 <= lo <= hi:
+                raise ValueError(f"{name}: expected integers 1 <= low <= high, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, (lo, hi))
+        sizes = tuple(int(b) for b in self.batch_sizes)
+        if not sizes or min(sizes) < 1:
+            raise ValueError(f"batch_sizes: expected integers >= 1, got {self.batch_sizes!r}")
+        object.__setattr__(self, "batch_sizes", sizes)
+        ranges = tuple((float(a), float(b)) for a, b in self.norm_ranges)
+        if not ranges or any(not a < b for a, b in ranges):
+            raise ValueError(f"norm_ranges: expected (low, high) pairs with low < high, got {self.norm_ranges!r}")
+        object.__setattr__(self, "norm_ranges", ranges)
+        lo, hi = (float(v) for v in self.learning_rate)
+        if not (np.isfinite([lo, hi]).all() and 0 < lo <= hi):
+            raise ValueError(f"learning_rate: expected 0 < low <= high, got {self.learning_rate!r}")
+        object.__setattr__(self, "learning_rate", (lo, hi))
+
+    @property
+    def gene_names(self) -> tuple:
+        """Names of the genes, in order."""
+        return (("layers",) + tuple(f"neurons{i + 1}" for i in range(self.layers[1]))
+                + ("activation", "optimizer", "loss", "batch_size", "norm_range", "epochs",
+                   "learning_rate"))
+
+    @property
+    def n_genes(self) -> int:
+        return len(self.gene_names)
+
+    @property
+    def categorical(self) -> np.ndarray:
+        """Indices of the categorical genes (layers, activation, optimizer, loss,
+        batch size, normalisation range)."""
+        k = 1 + self.layers[1]
+        return np.array([0, k, k + 1, k + 2, k + 3, k + 4])
+
+    def genotype(self, config: N.NetworkConfig) -> tuple:
+        """The categorical genotype of a configuration: (layers, activation,
+        optimizer, loss, batch size, normalisation range)."""
+        return (len(config.hidden), config.activation, config.optimizer, config.loss,
+                config.batch_size, config.norm_range)
+
+    def decode(self, genes) -> N.NetworkConfig:
+        """Genome (n_genes,) in [0, 1] -> NetworkConfig."""
+        u = np.asarray(genes, dtype=float)
+        if u.shape != (self.n_genes,) or not np.isfinite(u).all():
+            raise ValueError(f"genes: expected {self.n_genes} finite values in [0, 1], got shape {u.shape}")
+        u = np.clip(u, 0.0, 1.0)
+        n_layers = self.layers[0] + _category(u[0], self.layers[1] - self.layers[0] + 1)
+        hidden = tuple(_log_int(u[1 + i], *self.neurons) for i in range(n_layers))
+        a, o, loss_u, b, r, e, lr = u[1 + self.layers[1]:]
+        rate = self.learning_rate[0] * (self.learning_rate[1] / self.learning_rate[0]) ** lr
+        return self.base.replace(
+            hidden=hidden, activation=self.activations[_category(a, len(self.activations))],
+            optimizer=self.optimizers[_category(o, len(self.optimizers))],
+            loss=self.losses[_category(loss_u, len(self.losses))],
+            batch_size=self.batch_sizes[_category(b, len(self.batch_sizes))],
+            norm_range=self.norm_ranges[_category(r, len(self.norm_ranges))],
+            epochs=_log_int(e, *self.epochs), learning_rate=float(f"{rate:.3g}"))
+
+    def decode_population(self, population) -> list:
+        """(pop, n_genes) -> list of NetworkConfig."""
+        pop = np.atleast_2d(np.asarray(population, dtype=float))
+        return [self.decode(g) for g in pop]
+
+    def encode(self, config: N.NetworkConfig) -> np.ndarray:
+        """NetworkConfig inside the space -> genome (n_genes,); ``decode`` inverts it.
+
+        Unused neuron genes (layers beyond the config's) are 0.5.
+        """
+        def cat(name, value, choices):
+            if value not in choices:
+                raise ValueError(f"config: {name} {value!r} is not in the search space {choices}")
+            return (choices.index(value) + 0.5) / len(choices)
+
+        def rng_int(name, v, lo, hi):
+            if not lo <= v <= hi:
+                raise ValueError(f"config: {name} {v} is outside the search space [{lo}, {hi}]")
+            return _log_int_gene(v, lo, hi)
+
+        n = len(config.hidden)
+        layers = cat("number of layers", n, tuple(range(self.layers[0], self.layers[1] + 1)))
+        neurons = [rng_int("neurons", h, *self.neurons) for h in config.hidden]
+        neurons += [0.5] * (self.layers[1] - n)
+        lo, hi = self.learning_rate
+        if not lo <= config.learning_rate <= hi:
+            raise ValueError(f"config: learning_rate {config.learning_rate} is outside [{lo}, {hi}]")
+        lr = 0.0 if hi == lo else math.log(config.learning_rate / lo) / math.log(hi / lo)
+        return np.array([layers, *neurons, cat("activation", config.activation, self.activations),
+                         cat("optimizer", config.optimizer, self.optimizers),
+                         cat("loss", config.loss, self.losses),
+                         cat("batch_size", config.batch_size, self.batch_sizes),
+                         cat("norm_range", config.norm_range, self.norm_ranges),
+                         rng_int("epochs", config.epochs, *self.epochs), lr])
+
+    def random_config(self, rng=None) -> N.NetworkConfig:
+        """A configuration drawn uniformly in genome space (as the paper's random architecture)."""
+        return self.decode(np.random.default_rng(rng).random(self.n_genes))
+
+
+def config_seed(config: N.NetworkConfig, seed: int = 0) -> int:
+    """Training seed of ``config`` in a search seeded with ``seed`` (stable across processes).
+
+    >>> config_seed(N.NetworkConfig(), 1) == config_seed(N.NetworkConfig(), 1)
+    True
+    """
+    if not isinstance(config, N.NetworkConfig):
+        raise ValueError(f"config: expected a NetworkConfig, got {type(config).__name__}")
+    check_int(seed, "seed")
+    digest = hashlib.sha256(f"{seed}|{config!r}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") >> 1
+
+
+# --------------------------------------------------------------------------- fitness
+def train_fitness(task) -> list:
+    """Train a group of configurations to convergence and score them.
+
+    ``task`` = ``(x, y, x_val, y_val, configs, seeds, num_threads)``; the
+    configurations share :func:`robocal.nn.batch_key` and train as one
+    batched model (each with its own stopping rule). Returns one dict per
+    configuration: ``fitness`` (validation MSE, mean squared distance, mm^2;
+    :data:`PENALTY` when not finite), ``train_mse`` (the fitted rows, same
+    unit), ``epochs`` run, ``best_epoch`` and ``stop_reason``. A module-level
+    function, so a process pool can run it.
+    """
+    x, y, x_val, y_val, configs, seeds, threads = task
+    nets = train_batched(x, y, list(configs), rng=list(seeds), num_threads=threads)
+    pred = nets.predict(x_val)
+    err = np.mean(np.sum((pred - y_val[None]) ** 2, axis=-1), axis=-1)
+    out = []
+    for e, h in zip(err, nets.histories):
+        best = h.best_epoch if 0 <= h.best_epoch < h.epochs else h.epochs - 1
+        train = float(h.train_mse[best]) * y.shape[1]
+        out.append({"fitness": float(e) if np.isfinite(e) else PENALTY,
+                    "train_mse": train if np.isfinite(train) else PENALTY,
+                    "epochs": h.epochs, "best_epoch": int(h.best_epoch),
+                    "stop_reason": h.stop_reason})
+    return out
+
+
+def split_validation(x, y, val_fraction: float = 0.2, rng=None):
+    """Random split of (x, y) into training and validation parts.
+
+    Returns ``(x_train, y_train, x_val, y_val)``; needs at least 2 training and
+    1 validation sample, else ``ValueError`` naming ``val_fraction`` or ``x``.
+    """
+    x, y = N.check_matrix("x", x), N.check_matrix("y", y)
+    if len(y) != len(x):
+        raise ValueError(f"y: expected {len(x)} rows like x, got {len(y)}")
+    if not 0 < val_fraction < 1:
+        raise ValueError(f"val_fraction: expected a fraction in (0, 1), got {val_fraction}")
+    n_val = int(round(val_fraction * len(x)))
+    if n_val < 1 or len(x) - n_val < 2:
+        raise ValueError(f"x: {len(x)} samples are too few for val_fraction={val_fraction}; "
+                         "need at least 2 training and 1 validation sample")
+    perm = np.random.default_rng(rng).permutation(len(x))
+    tr, va = perm[n_val:], perm[:n_val]
+    return x[tr], y[tr], x[va], y[va]
+
+
+def _groups(todo, max_group):
+    """Configurations -> batched groups: one per (batch_key, batch size), in
+    chunks of at most ``max_group`` members (order: sorted by repr)."""
+    groups: dict = {}
+    for c in todo:   # one batched model per batch size (no padded rows); depths mix
+        groups.setdefault((batch_key(c), c.batch_size), []).append(c)
+    out = []
+    for g in groups.values():
+        step = len(g) if max_group is None else max_group
+        out += [tuple(g[i:i + step]) for i in range(0, len(g), step)]
+    return out
+
+
+class _Fitness:
+    """Decode, group, run the groups as tasks, cache: the fitness of a whole population at once."""
+
+    def __init__(self, space, data, seed, map_fn, executor, threads, max_group):
+        self.space, self.data, self.seed, self.map = space, data, seed, map_fn
+        self.executor, self.threads, self.max_group = executor, threads, max_group
+        self.cache: dict = {}
+        self.generation = 0
+
+    def __call__(self, configs) -> tuple[np.ndarray, int]:
+        todo = sorted({c for c in configs if c not in self.cache}, key=repr)
+        groups = _groups(todo, self.max_group)
+        tasks = [(*self.data, g, tuple(config_seed(c, self.seed) for c in g), self.threads)
+                 for g in groups]
+        if self.map is not None:
+            results = self.map(train_fitness, tasks)
+        else:
+            names = [f"generation {self.generation}, group {k + 1} of {len(groups)} "
+                     f"({len(g)} networks, batch size {g[0].batch_size}, first {g[0]!r})"
+                     for k, g in enumerate(groups)]
+            results = run_tasks(train_fitness, [(t,) for t in tasks], self.executor, names=names,
+                                num_threads=None)   # train_batched sets the threads itself
+        for group, records in zip(groups, results):
+            self.cache.update(zip(group, records))
+        self.generation += 1
+        return np.array([self.cache[c]["fitness"] for c in configs]), len(todo)
+
+
+# --------------------------------------------------------------------------- the search
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """Outcome of :func:`search_networks`.
+
+    Attributes
+    ----------
+    best : NetworkConfig
+        Lowest validation error found.
+    best_fitness : float
+        Its validation MSE, mm^2 (mean squared distance).
+    best_seed : int
+        Its training seed: ``train_network(x_train, y_train, best, rng=best_seed)``
+        reproduces the network the search scored.
+    history : dict of (generations + 1,) arrays
+        "best" and "median" validation MSE of the population (mm^2), "new"
+        (networks trained in that generation), "seconds" since the start, and
+        the diversity: "genotypes" (distinct categorical genotypes, see
+        :meth:`SearchSpace.genotype`), "distinct" (distinct configurations),
+        "spread" (mean over genes of the population's standard deviation, gene
+        units), "restart" (1 where the population was re-drawn),
+        "converged" (fraction of the population whose training stopped on
+        the holdout plateau).
+    evaluated : tuple of (NetworkConfig, float)
+        Every distinct configuration scored, best first.
+    records : dict
+        NetworkConfig -> its training record (fitness, train_mse, epochs,
+        best_epoch, stop_reason; see :func:`train_fitness`).
+    population : (population, n_genes) array
+        The last generation's genomes (in [0, 1]).
+    seconds : float
+    """
+
+    best: N.NetworkConfig
+    best_fitness: float
+    best_seed: int
+    history: dict = field(repr=False)
+    evaluated: tuple = field(repr=False)
+    records: dict = field(repr=False)
+    population: np.ndarray = field(repr=False)
+    seconds: float = 0.0
+
+    @property
+    def generations(self) -> int:
+        return len(self.history["best"]) - 1
+
+
+def _search_data(x, y, x_val, y_val, val_fraction, rng):
+    if x_val is None and y_val is None:
+        return split_validation(x, y, val_fraction, rng)
+    if x_val is None or y_val is None:
+        raise ValueError("x_val, y_val: give both or neither")
+    x, y = N.check_matrix("x", x), N.check_matrix("y", y)
+    if len(y) != len(x) or len(x) < 2:
+        raise ValueError(f"x: expected at least 2 samples with as many rows in y, got {len(x)}, {len(y)}")
+    x_val = N.check_matrix("x_val", x_val, x.shape[1])
+    y_val = N.check_matrix("y_val", y_val, y.shape[1])
+    if len(y_val) != len(x_val) or len(x_val) < 1:
+        raise ValueError(f"y_val: expected {len(x_val)} rows like x_val (at least 1), got {len(y_val)}")
+    return x, y, x_val, y_val
+
+
+def _mutate(genes, space, p_reset, sigma, rng):
+    """Random reset of categorical genes (prob. ``p_reset`` each), a fixed-width
+    Gaussian on the numeric ones (reflected into [0, 1])."""
+    g = genes.copy()
+    cat = np.zeros(g.shape[-1], bool)
+    cat[space.categorical] = True
+    reset = (rng.random(g.shape) < p_reset) & cat
+    g = np.where(reset, rng.random(g.shape), g)
+    g = np.where(cat, g, g + sigma * rng.standard_normal(g.shape))
+    g = np.abs(g)
+    g = np.where(g > 1.0, 2.0 - g, g)
+    return np.clip(g, 0.0, 1.0)
+
+
+def _recombine(parents, rng):
+    """Uniform crossover of consecutive pairs: each gene from either parent."""
+    a, b = parents[0::2], parents[1::2]
+    swap = rng.random(a.shape) < 0.5
+    return np.concatenate([np.where(swap, b, a), np.where(swap, a, b)])
+
+
+def _diversity(space, pop, configs) -> tuple[int, int, float]:
+    return (len({space.genotype(c) for c in configs}), len(set(configs)),
+            float(np.mean(pop.std(axis=0))))
+
+
+def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpace(), rng=None, *,
+                    population: int = 16, generations: int = 8, executor=None, map=None,
+                    max_group: int | None = None, initial=(),
+                    val_fraction: float = 0.2, num_threads: int | None = 1, elite: int = 2,
+                    tournsize: int = 3, p_reset: float = 0.15, sigma: float = 0.1,
+                    retries: int = 5, min_genotypes: int | None = None,
+                    max_seconds: float | None = None, callback=None) -> SearchResult:
+    """GA search of network hyperparameters minimising the validation MSE.
+
+    Each generation: tournament **selection** of parents, **mutation** (random
+    reset of categorical genes, fixed Gaussian on the numeric ones), uniform
+    **recombination**, duplicate children mutated again, then the ``elite``
+    best of the old population join the children. Every network trains to
+    convergence (the stopping rule of ``space.base``; the epochs gene caps it).
+
+    Parameters
+    ----------
+    x, y : array_like, (n, d_in) and (n, d_out)
+        Training data in data units (mm).
+    x_val, y_val : array_like, optional
+        Validation data scoring the genomes; without them ``val_fraction`` of
+        (x, y) is split off (seeded by ``rng``). Never pass the test set.
+    space : SearchSpace
+    rng : seed or numpy Generator
+        Seeds the GA, the split and (through :func:`config_seed`) every training.
+    population, generations : int
+        GA sizes (the paper: 30 individuals, 500 generations).
+    executor : concurrent.futures.Executor, dask.distributed.Client or None
+        Where a generation's groups of networks train (one task per group, see
+        :func:`robocal.parallel.run_tasks`); ``None``: in this process. For a
+        process pool use ``ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn"))``
+        (spawn, not fork: a forked child of a process that has run torch can
+        hang); a Dask cluster: ``Client(LocalCluster(n_workers=2,
+        threads_per_worker=1))`` or ``Client("tcp://host:8786")``. The result
+        is the same for every executor (each network's seed comes from
+        :func:`config_seed`, results are collected in task order). A failing
+        group raises :class:`robocal.parallel.TaskError` naming the generation
+        and the group.
+    map : callable, optional
+        Instead of ``executor``: a ``map(function, tasks)``-like callable
+        (e.g. ``pool.map``); not both.
+    max_group : int, optional
+        At most this many networks per batched task (default: one task per
+        batch size). Smaller groups give an executor more tasks to spread;
+        the batched training of a member equals its own training to ~1e-9,
+        so results depend (at that level) on ``max_group``, never on the executor.
+    initial : sequence of NetworkConfig
+        Configurations placed in the first population.
+    num_threads : int or None
+        Torch threads per batched training.
+    elite, tournsize : int
+        Individuals kept unchanged; tournament size of the selection.
+    p_reset, sigma : float
+        Per-gene probability of re-drawing a categorical gene; width of the
+        Gaussian mutation of the numeric genes (gene units, [0, 1]).
+    retries : int
+        Extra mutations of a child that duplicates another configuration.
+    min_genotypes : int, optional
+        Restart (re-draw all but the elite) when fewer distinct categorical
+        genotypes remain; default ``max(2, population // 4)``.
+    max_seconds : float, optional
+        Stop after the generation that passes this wall time.
+    callback : callable, optional
+        ``callback(generation, history)`` after every generation (progress bars).
+
+    Returns
+    -------
+    SearchResult
+
+    Examples
+    --------
+    >>> x = np.linspace(0, 100, 40)[:, None]
+    >>> space = SearchSpace(layers=(1, 1), epochs=(2, 4))
+    >>> res = search_networks(x, x ** 0.5, space=space, rng=0, population=4, generations=1, elite=1)
+    >>> len(res.history["median"]), res.best_fitness >= 0
+    (2, True)
+    """
+    t0 = time.perf_counter()
+    rng = check_rng(rng)
+    population, generations, elite, retries = (check_int(v, k, minimum=0) for k, v in (
+        ("population", population), ("generations", generations), ("elite", elite),
+        ("retries", retries)))
+    p_reset, sigma = check_float(p_reset, "p_reset"), check_float(sigma, "sigma")
+    max_seconds = check_float(max_seconds, "max_seconds", 0, strict=True, allow_none=True)
+    data = _search_data(x, y, x_val, y_val, check_float(val_fraction, "val_fraction"), rng)
+    if elite < 0 or population < max(2, elite + 1):
+        raise ValueError(f"population: expected at least max(2, elite + 1) = {max(2, elite + 1)} "
+                         f"individuals (elite {elite}), got {population}")
+    if generations < 0:
+        raise ValueError(f"generations: expected an integer >= 0, got {generations}")
+    if not (0 <= p_reset <= 1 and sigma >= 0):
+        raise ValueError(f"p_reset, sigma: expected 0 <= p_reset <= 1 and sigma >= 0, "
+                         f"got {p_reset}, {sigma}")
+    min_genotypes = max(2, population // 4) if min_genotypes is None else int(min_genotypes)
+    if executor is not None and map is not None:
+        raise ValueError("executor, map: give one of them (executor=pool, or map=pool.map), not both")
+    if executor is not None:
+        _check_executor(executor)
+    if max_group is not None and (int(max_group) != max_group or max_group < 1):
+        raise ValueError(f"max_group: expected None or an integer >= 1, got {max_group!r}")
+    seed = int(rng.integers(2**62))
+    fitness = _Fitness(space, data, seed, map, executor, num_threads,
+                       None if max_group is None else int(max_group))
+
+    pop = rng.random((population, space.n_genes))
+    if len(initial):
+        start = np.array([space.encode(c) for c in initial])[:population]
+        pop[: len(start)] = start
+    configs = space.decode_population(pop)
+    fit, new = fitness(configs)
+    hist = {k: [] for k in ("best", "median", "new", "seconds", "genotypes", "distinct",
+                            "spread", "restart", "converged")}
+
+    def record(restart):
+        n_geno, n_distinct, spread = _diversity(space, pop, configs)
+        conv = np.mean([fitness.cache[c]["stop_reason"] == "plateau" for c in configs])
+        for k, v in (("best", fit.min()), ("median", np.median(fit)), ("new", new),
+                     ("seconds", time.perf_counter() - t0), ("genotypes", n_geno),
+                     ("distinct", n_distinct), ("spread", spread), ("restart", int(restart)),
+                     ("converged", conv)):
+            hist[k].append(v)
+        log.info("generation %d: %d new networks, best %.4g, %d genotypes", len(hist["best"]) - 1,
+                 new, fit.min(), n_geno)
+        if callback is not None:
+            callback(len(hist["best"]) - 1, hist)
+
+    record(False)
+    for _ in range(generations):
+        if max_seconds is not None and time.perf_counter() - t0 >= max_seconds:
+            break
+        n_child = population - elite
+        parents = pop[sel_tournament(fit, n_child + n_child % 2, tournsize, rng)]   # selection
+        children = _mutate(parents, space, p_reset, sigma, rng)                       # mutation
+        children = _recombine(children, rng)[:n_child]                                # recombination
+        keep = sel_best(fit, elite)
+        taken = set(configs[i] for i in keep)
+        for i in range(n_child):                                 # niching: distinct children
+            c = space.decode(children[i])
+            for _ in range(retries):
+                if c not in taken:
+                    break
+                children[i] = _mutate(children[i], space, max(p_reset, 0.5), sigma, rng)
+                c = space.decode(children[i])
+            taken.add(c)
+        pop = np.concatenate([pop[keep], children])
+        configs = space.decode_population(pop)
+        restart = _diversity(space, pop, configs)[0] < min_genotypes
+        if restart:                                              # restart all but the elite
+            pop[elite:] = rng.random((population - elite, space.n_genes))
+            configs = space.decode_population(pop)
+        fit, new = fitness(configs)
+        record(restart)
+    best = configs[int(np.argmin(fit))]
+    seen = sorted(((c, r["fitness"]) for c, r in fitness.cache.items()), key=lambda kv: kv[1])
+    history = {k: np.asarray(v) for k, v in hist.items()}
+    return SearchResult(best, float(fitness.cache[best]["fitness"]), config_seed(best, seed), history,
+                        tuple(seen), dict(fitness.cache), pop, time.perf_counter() - t0)

@@ -1,0 +1,72 @@
+"""Saved results keep loading when modules move: files name classes by stable names.
+
+``tests/data/saved_0_1/`` holds one result per calibration method saved by robocal 0.1,
+before the package moved into subpackages (its files name classes by module path,
+e.g. ``robocal.calibration.CalibrationResult``), with the predictions that version made.
+"""
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robocal
+from robocal.calibration import persistence
+
+DATA = Path(__file__).parent / "data" / "saved_0_1"
+EXPECTED = json.loads((DATA / "expected.json").read_text())
+Q = np.array(EXPECTED["joints"])
+
+
+@pytest.mark.parametrize("method", sorted(EXPECTED["methods"]))
+def test_a_file_saved_by_robocal_0_1_loads_and_predicts_the_same(method, tmp_path):
+    old = (DATA / f"{method}.json").read_text()
+    assert '"robocal.calibration' in old or '"robocal.kinematics.SerialRobot"' in old  # module paths
+    expected = EXPECTED["methods"][method]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = robocal.load_result(DATA / f"{method}.json")
+    assert type(result).__name__ == expected["class"]
+    assert result.method == method
+    np.testing.assert_allclose(result.predict(Q), expected["predict"], rtol=0, atol=1e-9)
+    assert result.train_mse == pytest.approx(expected["train_mse"], rel=1e-12)
+    # saved again: version 2, stable class names only, and the same predictions
+    path = robocal.save_result(result, tmp_path / "again.json")
+    doc = json.loads(path.read_text())
+    assert doc["version"] == persistence.VERSION == 2
+    names = set()
+
+    def walk(v):
+        if isinstance(v, dict):
+            if "__dataclass__" in v:
+                names.add(v["__dataclass__"])
+            for x in v.values():
+                walk(x)
+        elif isinstance(v, list):
+            for x in v:
+                walk(x)
+    walk(doc["result"])
+    assert names and names <= set(persistence.SAVED_TYPES), names
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        again = robocal.load_result(path)
+    np.testing.assert_array_equal(again.predict(Q), result.predict(Q))
+
+
+def test_every_saved_type_resolves_to_its_class():
+    for name in persistence.SAVED_TYPES:
+        cls = persistence.saved_type(name)
+        assert cls is not None and cls.__name__ == name
+
+
+def test_a_class_missing_from_the_table_is_refused_on_save(tmp_path):
+    import dataclasses
+
+    from robocal.calibration.problem import Encoding
+    enc = Encoding("x", np.eye(2), np.zeros(2), np.zeros(2), np.ones(2))
+    result = robocal.load_result(DATA / "lm.json")
+    bad = dataclasses.replace(result, info={**result.info, "encoding": enc})
+    with pytest.raises(ValueError, match="Encoding: it is not a saved type"):
+        robocal.save_result(bad, tmp_path / "x.json")
+    assert not (tmp_path / "x.json").exists()

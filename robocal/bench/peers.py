@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import paper
 from ..calibration.core import make_problem
 from ..calibration.problem import (
     Fit,
@@ -42,7 +43,7 @@ log = logging.getLogger(__name__)
 PEERS = ("roboticstoolbox", "pytorch_kinematics", "deap", "cma")
 PIP_HINT = "pip install -r requirements-bench.txt"
 #: the paper's Table 1 after-calibration MSE, per axis, mm^2, by training poses
-PAPER_TABLE1 = {10: 5.06e-4, 100: 2.04e-4, 1000: 1.34e-4}
+PAPER_TABLE1 = paper.TABLE1_AFTER
 RACE_METHODS = ("ga", "de", "cma", "deap")
 _RACE_PEER = {"cma": "cma", "deap": "deap"}
 

@@ -306,14 +306,8 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
 
 
 def _run_method(method: str, problem: Problem, rng, options: dict):
-    """Call ``METHODS[method]``; an unknown option becomes a ``ValueError`` naming it."""
-    try:
-        return METHODS[method](problem, rng, **options)
-    except TypeError as e:
-        if "unexpected keyword argument" not in str(e):
-            raise
-        raise ValueError(f"options: unknown option for method {method!r} ({e}); see the "
-                         "docstring of calibrate for the options of each method") from None
+    """Call ``METHODS[method]`` (its option names were checked by :func:`check_options`)."""
+    return METHODS[method](problem, rng, **options)
 
 
 def _network_fields() -> set:
@@ -336,7 +330,7 @@ def _stage_options(module) -> set:
 
 
 def _option_names(method: str):
-    """The option names ``method`` accepts, or None where they cannot be listed."""
+    """The option names ``method`` accepts: its signature, plus what its ``**options`` hand on."""
     from ..ga import algorithm as ga
     from . import hybrid as calibration_hybrid
     fn = METHODS[method]
@@ -349,8 +343,12 @@ def _option_names(method: str):
         return set(inspect.signature(fit_frames).parameters) - {"problem", "rng"}
     extra = {"ga": lambda: {f.name for f in dataclasses.fields(ga.GAOptions)},
              "de": _de_options, "nn": _network_fields,
-             "hybrid": lambda: _stage_options(calibration_hybrid) | _network_fields()}
-    return names | extra[method]() if method in extra else None
+             "hybrid": lambda: _stage_options(calibration_hybrid) | _network_fields(),
+             "hybrid_cv": lambda: set(inspect.signature(fit_geometric).parameters) - {
+                 "problem", "rng"}}
+    if method not in extra:
+        raise RuntimeError(f"method {method!r} takes **options that check_options cannot list")
+    return names | extra[method]()
 
 
 def _harmonics(v, name):
@@ -390,11 +388,10 @@ def check_options(method: str, options: dict) -> None:
     the option.
     """
     names = _option_names(method)
-    if names is not None:
-        unknown = sorted(set(options) - names)
-        if unknown:
-            raise ValueError(f"options: unknown option(s) {unknown} for method {method!r}; "
-                             f"valid are {sorted(names)}")
+    unknown = sorted(set(options) - names)
+    if unknown:
+        raise ValueError(f"options: unknown option(s) {unknown} for method {method!r}; "
+                         f"valid are {sorted(names)}")
     for name, value in options.items():
         if name == "tol":
             check_float(value, name, minimum=0, strict=method in ("lm", "hybrid"))

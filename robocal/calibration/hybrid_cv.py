@@ -258,11 +258,11 @@ def _map_problem(problem, robot, jmap, rows):
     """The calibration problem of the network: rows of the training poses, the map's shift
     taken out of the measurements, the geometric robot as its robot."""
     q = problem.q[rows]
-    target = problem.measured[rows]
+    measured = problem.measured[rows]
     if jmap is not None:
-        target = target - (jmap.predict(robot, q) - robot.fk(q)[:, :3, 3])
-    return dataclasses.replace(problem, robot=robot, q=q, target=target, q_val=None,
-                               target_val=None)
+        measured = measured - (jmap.predict(robot, q) - robot.fk(q)[:, :3, 3])
+    return dataclasses.replace(problem, robot=robot, q=q, measured=measured, q_val=None,
+                               measured_val=None)
 
 
 def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATES, folds=5,

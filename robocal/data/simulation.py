@@ -11,15 +11,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import paper
 from .._validate import check_int, check_rng
 from ..kinematics.serial import SerialRobot, as_real_array, check_joints
 
-TRACKER_NOISE_MM = 0.018  # FARO ION, the paper's laser tracker
+TRACKER_NOISE_MM = paper.TRACKER_ERROR_MM  # FARO ION, the paper's laser tracker
 #: The paper's range [1e-8, 1e-2] (Sect. 3): the range in which its GA *initialises*
 #: its individuals (24 numbers each). The paper does not state the size of the errors
 #: of its simulated robot; this is no error model (``robocal.paper.GA_INIT_RANGE``).
-PAPER_ERROR_RANGE = (1e-8, 1e-2)
-PAPER_SPLIT = (315, 51)  # the paper's 366 poses: training / test
+PAPER_ERROR_RANGE = paper.GA_INIT_RANGE
+PAPER_SPLIT = paper.SPLIT  # the paper's 366 poses: training / test
 
 
 def _check_box(robot: SerialRobot, box) -> np.ndarray:
@@ -225,7 +226,7 @@ def make_train_test(nominal: SerialRobot, true: SerialRobot, n_train: int, n_tes
 #: Readings of a "mean squared error" of position differences d = P_m - P_i (N, 3) mm:
 #: the mean over poses and axes of d^2 (mm^2), the mean over poses of ``|d|^2`` (mm^2),
 #: and the root of the latter (mm). The same strings as ``robocal.paper.MSE_UNIT_READINGS``.
-MSE_READINGS = ("per-axis mm^2", "per-pose mm^2", "RMS mm")
+MSE_READINGS = paper.MSE_UNIT_READINGS
 
 
 def error_measure(diff, reading: str = "per-axis mm^2") -> float:

@@ -60,14 +60,14 @@ def run_split(robot, d, n, seed, sigmas, network_hybrid=False):
     """Mean test distance (mm) of every model for one split, and extras."""
     idx = np.random.default_rng(seed).permutation(len(d))
     tr, te = idx[:n], idx[n:]
-    q, m = d.q[tr], d.position[tr]
+    q, m = d.q[tr], d.measured_position[tr]
     common = dict(base="estimate", tool="estimate")
     sp, so = sigmas
     pose = dict(orientation=d.orientation[tr], sigma_position=sp, sigma_orientation=so)
     out, extra = {}, {}
 
     def score(name, res):
-        out[name] = float(np.mean(np.linalg.norm(res.predict(d.q[te]) - d.position[te], axis=1)))
+        out[name] = float(np.mean(np.linalg.norm(res.predict(d.q[te]) - d.measured_position[te], axis=1)))
 
     score("frames", robocal.calibrate(robot, q, m, method="frames", **common))
     score("lm", robocal.calibrate(robot, q, m, method="lm", **common))

@@ -47,10 +47,10 @@ def setup(data_path=None):
 
 
 def problem(a, rows, sp, so):
-    framed, _ = _estimated_frames(robocal.ur10(), a.q[rows], a.position[rows], "estimate",
+    framed, _ = _estimated_frames(robocal.ur10(), a.q[rows], a.measured_position[rows], "estimate",
                                   "estimate")
     n = len(rows)
-    return framed, cp._Data(a.q[rows], a.position[rows], a.orientation[rows],
+    return framed, cp._Data(a.q[rows], a.measured_position[rows], a.orientation[rows],
                             np.full((n, 3), 1 / sp), np.full((n, 3), 1 / so))
 
 
@@ -174,7 +174,7 @@ def main(argv=None):
         robot, data = problem(a, tr, sp, so)
 
         def test(st):
-            return float(np.mean(np.linalg.norm(predict(robot, st, a.q[te]) - a.position[te],
+            return float(np.mean(np.linalg.norm(predict(robot, st, a.q[te]) - a.measured_position[te],
                                                  axis=1)))
         out = {}
         plain = fit(robot, data)
@@ -205,7 +205,7 @@ def main(argv=None):
             out["oracle_tsvd"] = min(t_k + [out["plain"]])
             out["oracle_prior"] = min(t_p + [out["plain"]])
         # diagnostics
-        floor = float(np.mean(np.linalg.norm(predict(rob_all, st_all, a.q[te]) - a.position[te],
+        floor = float(np.mean(np.linalg.norm(predict(rob_all, st_all, a.q[te]) - a.measured_position[te],
                                              axis=1)))
         rp = np.linalg.norm(linearise(robot, data, plain)[0].reshape(-1, 6)[:, :3], axis=1) * sp
         r, J, act = linearise(robot, data, plain)

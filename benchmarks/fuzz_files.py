@@ -132,10 +132,10 @@ def read(kind: str, path: Path):
 def fingerprint(kind: str, value):
     """A comparable form of what a reader returned."""
     if kind == "measurements":
-        return ("m", value.q.tobytes(), value.q.shape, value.position.tobytes())
+        return ("m", value.q.tobytes(), value.q.shape, value.measured_position.tobytes())
     if kind == "ipa":
         return ("ipa",) + tuple(None if getattr(value, k) is None else getattr(value, k).tobytes()
-                                for k in ("q", "position", "orientation", "commanded",
+                                for k in ("q", "measured_position", "orientation", "commanded",
                                           "temperature", "timestamp", "position_std",
                                           "orientation_std"))
     if kind == "result":
@@ -493,7 +493,7 @@ def check(kind, path, original: bytes, mutated: bytes, label: str, neutral: bool
         ref = reference_csv(kind, mutated)
         if ref is None:
             return "BAD", "read a file the reference parser cannot read"
-        got = (value.q, value.position)
+        got = (value.q, value.measured_position)
         if not all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(got, ref)):
             return "BAD", "read values differ from what the file says"
     if flagged:

@@ -183,9 +183,9 @@ def cmd_calibrate(args) -> int:
     robot = load_robot(args.robot)
     data = _read(args.measurements, args.unit, robot, "MEASUREMENTS")
     train, val = _split(len(data), args.holdout, args.seed)
-    q, m = data.q[train], data.position[train]
+    q, m = data.q[train], data.measured_position[train]
     frames = {"base": "estimate", "tool": "estimate"} if args.frames == "estimate" else {}
-    extra = {} if not len(val) else {"q_val": data.q[val], "measured_val": data.position[val]}
+    extra = {} if not len(val) else {"q_val": data.q[val], "measured_val": data.measured_position[val]}
     _progress(args, f"calibrating {robot.name or args.robot} with {args.method} on {len(train)} "
                     f"poses ({len(val)} held out) ...")
     t0 = time.perf_counter()
@@ -202,9 +202,9 @@ def cmd_calibrate(args) -> int:
     stats = {"nominal, training": distance_stats(nominal(q), m),
              "calibrated, training": distance_stats(result.predict(q), m)}
     if len(val):
-        stats["nominal, holdout"] = distance_stats(nominal(data.q[val]), data.position[val])
+        stats["nominal, holdout"] = distance_stats(nominal(data.q[val]), data.measured_position[val])
         stats["calibrated, holdout"] = distance_stats(result.predict(data.q[val]),
-                                                      data.position[val])
+                                                      data.measured_position[val])
     params = _parameters(result, q, m)
     summary = {"measurements": str(data.path), "unit": args.unit, "robot": str(args.robot),
                "method": args.method, "frames": args.frames, "seed": args.seed,
@@ -281,7 +281,7 @@ def cmd_report(args) -> int:
                              "or deg; never guessed)")
         robot = result.robot
         test = _read(args.test, args.unit, robot, "--test")
-        stats["calibrated, test"] = distance_stats(result.predict(test.q), test.position)
+        stats["calibrated, test"] = distance_stats(result.predict(test.q), test.measured_position)
     title = (f"{PROG} report: {args.result}: {stored['type'] or type(result).__name__}, "
              f"method {getattr(result, 'method', '?')}, robot {stored['robot']}")
     print("\n".join(_report_lines(title, stats, params, stored["warnings"])))
@@ -297,9 +297,9 @@ def cmd_compensate(args) -> int:
     robot = result.robot
     targets = _read(args.targets, args.unit, robot, "TARGETS")
     _progress(args, f"compensating {len(targets)} targets ...")
-    q_cmd = compensate(result, robot, targets.q, targets.position)
+    q_cmd = compensate(result, robot, targets.q, targets.measured_position)
     reached = result.predict(q_cmd)
-    gap = distance_stats(reached, targets.position)
+    gap = distance_stats(reached, targets.measured_position)
     outside = int(np.count_nonzero(~within_limits(robot, q_cmd)))
     write_measurements(out, q_cmd, reached, args.unit)
     print(f"{PROG} compensate: {len(q_cmd)} commands; modelled distance to the targets: "

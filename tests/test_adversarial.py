@@ -156,7 +156,7 @@ CASES = {
     "ensemble_spread": [("x", lambda: robocal.nn.ensemble_spread(Ensemble(), [[np.nan]]))],
     "error_measure": [("reading", lambda: robocal.data.error_measure(Z3, reading="per furlong"))],
     "error_names": [("n_joints", lambda: robocal.kinematics.error_names("six"))],
-    "estimate_frames": [("position", lambda: robocal.estimate_frames(ROBOT, Q, POS * 1e200)),
+    "estimate_frames": [("measured", lambda: robocal.estimate_frames(ROBOT, Q, POS * 1e200)),
                         ("k", lambda: robocal.estimate_frames(ROBOT, Q, POS, k=np.nan))],
     "evolve": [("population", lambda: robocal.evolve(lambda p: p.sum(1), [0], [1],
                                                      population=10.5)),
@@ -499,7 +499,7 @@ def test_wrong_shapes_never_broadcast(data):
     for call, name in ((lambda m: robocal.calibrate(ROBOT, Q, m), "measured"),
                        (lambda m: robocal.position_errors(POS, m), "measured|predicted, measured"),
                        (lambda m: robocal.accuracy_report(POS, m), "measured"),
-                       (lambda m: robocal.calibration.kabsch(POS, m), "points, targets|targets")):
+                       (lambda m: robocal.calibration.kabsch(POS, m), "points, reference|reference")):
         with pytest.raises(ValueError, match=rf"^({name})"):
             call(bad)
 
@@ -511,7 +511,7 @@ def test_implausible_magnitudes_and_units_are_refused(scale, shift):
     m = POS * scale + shift
     with pytest.raises(ValueError, match=r"^measured: "):
         robocal.calibrate(ROBOT, Q, m)
-    with pytest.raises(ValueError, match=r"^position: "):
+    with pytest.raises(ValueError, match=r"^measured: "):
         robocal.estimate_frames(ROBOT, Q, m)
     with pytest.raises(ValueError, match=r"^targets: "):
         robocal.compensate(Model(), ROBOT, Q[:5], m[:5])

@@ -166,13 +166,13 @@ def test_series_a_few_poses():
     idx = np.random.default_rng(0).permutation(len(d))
     tr, te = idx[:80], idx[80:2080]
     kw = dict(base="estimate", tool="estimate")
-    lm = robocal.calibrate(r, d.q[tr], d.position[tr], method="lm", **kw)
-    hyb = robocal.calibrate(r, d.q[tr], d.position[tr], method="hybrid_cv", rng=0,
+    lm = robocal.calibrate(r, d.q[tr], d.measured_position[tr], method="lm", **kw)
+    hyb = robocal.calibrate(r, d.q[tr], d.measured_position[tr], method="hybrid_cv", rng=0,
                             orientation=d.orientation[tr], sigma_position=0.009,
                             sigma_orientation=3.9e-5, harmonics=[8, 32], **kw)
 
     def mean(res):
-        return np.linalg.norm(res.predict(d.q[te]) - d.position[te], axis=1).mean()
+        return np.linalg.norm(res.predict(d.q[te]) - d.measured_position[te], axis=1).mean()
 
     geo = mean(hyb.parametric)
     assert 0.38 < geo < 0.43 and geo < mean(lm)

@@ -66,7 +66,7 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
     # the printed numbers are the result's errors on the rows it names
     m = robocal.read_measurements(files / "tracker.csv", unit="deg")
     val = summary["holdout_rows"]
-    want = distance_stats(res.predict(m.q[val]), m.position[val])
+    want = distance_stats(res.predict(m.q[val]), m.measured_position[val])
     got = stats_line(out, "calibrated, holdout")
     np.testing.assert_allclose(got, [25, want["rms"], want["mean"], want["p90"], want["max"]],
                                rtol=1e-3, atol=1e-4)
@@ -156,7 +156,7 @@ def test_report_with_a_test_file(files, estimated, capsys):
     assert code == 0
     res = robocal.load_result(estimated)
     m = robocal.read_measurements(files / "tracker.csv", unit="deg")
-    want = distance_stats(res.predict(m.q), m.position)
+    want = distance_stats(res.predict(m.q), m.measured_position)
     np.testing.assert_allclose(stats_line(out, "calibrated, test")[1], want["rms"], rtol=1e-3)
     assert stats_line(out, "calibrated, holdout")[0] == 20      # stored with the result
     assert "dtheta2" in out
@@ -174,7 +174,7 @@ def test_compensate(files, estimated, capsys):
     assert code == 0 and "6 commands" in out
     cmds = robocal.read_measurements(files / "cmds.csv", unit="deg")
     np.testing.assert_allclose(res.predict(cmds.q), targets, atol=1e-6)
-    np.testing.assert_allclose(cmds.position, targets, atol=1e-6)
+    np.testing.assert_allclose(cmds.measured_position, targets, atol=1e-6)
     assert np.abs(cmds.q - q).max() > 1e-5
     code, _, err = run(capsys, "compensate", estimated, files / "targets.csv", "--unit", "deg",
                        "--out", files / "cmds.csv")

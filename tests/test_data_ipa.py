@@ -37,7 +37,7 @@ def test_synthetic_file_units_and_conventions(tmp_path):
     d = robocal.load_ipa(tmp_path, series="c")
     assert len(d) == 3 and d.series == "C"
     np.testing.assert_allclose(d.q[:, 0], [0.0, 0.1, 0.2])
-    np.testing.assert_allclose(d.position[1], [1001.5, -2000.25, 300.125])
+    np.testing.assert_allclose(d.measured_position[1], [1001.5, -2000.25, 300.125])
     np.testing.assert_allclose(d.position_std[0], [0.01, 0.02, 0.03])
     np.testing.assert_allclose(d.orientation_std[0], np.deg2rad([0.001, 0.002, 0.003]))
     np.testing.assert_allclose(d.commanded[0, :3, 3], [500.0, -250.0, 1000.0])   # m -> mm
@@ -112,14 +112,14 @@ def test_real_row_counts_and_ranges(series):
     d = robocal.load_ipa(series=series)
     n = data_ipa.SERIES_ROWS[series]
     assert len(d) == n
-    assert d.q.shape == (n, 6) and d.position.shape == (n, 3)
+    assert d.q.shape == (n, 6) and d.measured_position.shape == (n, 3)
     assert d.orientation.shape == (n, 3, 3) and d.commanded.shape == (n, 4, 4)
     assert (series == "A") == (d.position_std is None)
     if d.position_std is not None:
         assert d.position_std.shape == (n, 3) and 0 < np.median(d.position_std) < 0.1  # mm
     assert 15 < d.temperature.min() and d.temperature.max() < 30                  # deg C
     assert robocal.kinematics.within_limits(ur10(), d.q).all()                               # +-2 pi
-    assert 1000 < np.abs(d.position).max() < 5000                                 # mm
+    assert 1000 < np.abs(d.measured_position).max() < 5000                                 # mm
     R = d.orientation
     np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape),
                                atol=1e-12)
@@ -142,6 +142,6 @@ def test_commanded_pose_is_the_nominal_ur10_times_a_fixed_tcp(series):
 def test_measured_orientation_is_a_fixed_probe_rotation():
     """Intrinsic XYZ angles: base^T-rotated measured orientation = R_F(q) * constant."""
     d = robocal.load_ipa(series="D")
-    fit = estimate_frames(ur10(), d.q, d.position)
+    fit = estimate_frames(ur10(), d.q, d.measured_position)
     Y = np.swapaxes(fit.base[:3, :3] @ ur10().fk(d.q)[:, :3, :3], 1, 2) @ d.orientation
     assert np.abs(Y - np.median(Y, axis=0)).max() < 0.01

@@ -105,7 +105,7 @@ def test_hand_written_file_without_final_newline_is_valid(tmp_path):
     f = tmp_path / "hand.csv"
     f.write_text(f"{HEADER}\n{ROW}\n{ROW[:-1]}")
     m = robocal.read_measurements(f, "rad")
-    assert m.position[1, 2] == 400.12 and len(m) == 2
+    assert m.measured_position[1, 2] == 400.12 and len(m) == 2
 
 
 @pytest.mark.parametrize("header, match", [
@@ -143,7 +143,7 @@ def test_a_quoted_header_and_numbers_read(tmp_path):
     f = tmp_path / "q.csv"
     f.write_text('"q1","x","y","z"\n"1.5",2,3,4\n')
     m = robocal.read_measurements(f, "rad")
-    assert m.q.tolist() == [[1.5]] and m.position.tolist() == [[2.0, 3.0, 4.0]]
+    assert m.q.tolist() == [[1.5]] and m.measured_position.tolist() == [[2.0, 3.0, 4.0]]
 
 
 # --------------------------------------------------------------------------- every reader
@@ -569,7 +569,7 @@ def test_the_fuzz_oracle_catches_bad_readers(fuzz, tmp_path, monkeypatch):
 
     def partial(kind, p):
         m = real(kind, p)
-        return robocal.Measurements(m.q[:-1], m.position[:-1], p)
+        return robocal.Measurements(m.q[:-1], m.measured_position[:-1], p)
     monkeypatch.setattr(fuzz, "read", partial)
     assert fuzz.check(kind, target, data, data, "crlf", True, ref)[0] == "BAD"
     assert fuzz.check(kind, target, data, data.replace(b"0.", b"1.", 1), "flip", False,

@@ -121,9 +121,9 @@ def test_inputs_are_not_mutated_and_bad_input():
     np.testing.assert_array_equal(q, q0)
     np.testing.assert_array_equal(m, m0)
     m[3, 1] = np.nan
-    with pytest.raises(ValueError, match=r"position: NaN/inf in rows \[3\]"):
+    with pytest.raises(ValueError, match=r"measured: NaN/inf in rows \[3\]"):
         robocal.estimate_frames(r, q, m)
-    with pytest.raises(ValueError, match="position"):
+    with pytest.raises(ValueError, match="measured"):
         robocal.estimate_frames(r, q, m0[:10])
 
 

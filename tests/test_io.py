@@ -22,7 +22,7 @@ def test_measurements_round_trip(tmp_path, unit):
     f = robocal.write_measurements(tmp_path / "m.csv", q, p, unit=unit)
     m = robocal.read_measurements(f, unit=unit)
     np.testing.assert_allclose(m.q, q, rtol=1e-15, atol=1e-15)
-    np.testing.assert_array_equal(m.position, p)
+    np.testing.assert_array_equal(m.measured_position, p)
     assert len(m) == 5 and m.path == f
     text = f.read_text().splitlines()
     assert text[0] == f"# robocal measurements: joints in {unit}, positions in mm"
@@ -34,7 +34,7 @@ def test_hand_written_file_in_degrees(tmp_path):
     f.write_text("# my robot\ntime,q1,q2,x,y,z\n0,90,-45,1.5,2,3\n\n1,0,180,4,5,6.25\n")
     m = robocal.read_measurements(f, unit="deg")
     np.testing.assert_allclose(m.q, [[np.pi / 2, -np.pi / 4], [0, np.pi]])
-    np.testing.assert_array_equal(m.position, [[1.5, 2, 3], [4, 5, 6.25]])
+    np.testing.assert_array_equal(m.measured_position, [[1.5, 2, 3], [4, 5, 6.25]])
     np.testing.assert_allclose(robocal.read_measurements(f, unit="rad").q, [[90, -45], [0, 180]])
 
 
@@ -72,7 +72,7 @@ def test_writer_refuses_bad_input_and_existing_file(tmp_path):
     robocal.write_measurements(f, q[:2], p[:2], unit="rad", overwrite=True)
     assert len(robocal.read_measurements(f, unit="rad")) == 2
     p[1, 2] = np.nan
-    with pytest.raises(ValueError, match=r"position: NaN/inf in rows \[1\]"):
+    with pytest.raises(ValueError, match=r"measured: NaN/inf in rows \[1\]"):
         robocal.write_measurements(tmp_path / "n.csv", q, p, unit="rad")
     assert sorted(os.listdir(tmp_path)) == ["m.csv"]          # no temporary files left
 

@@ -38,7 +38,7 @@ def test_real_subsets_report_their_own_fit(series, n):
     """Real UR10 subsets with estimated frames (where the old code reported up to 1e9 mm^2)."""
     d = robocal.load_ipa(series=series)
     rows = np.sort(np.random.default_rng(n).choice(len(d), size=min(n, len(d)), replace=False))
-    q, m = d.q[rows], d.position[rows]
+    q, m = d.q[rows], d.measured_position[rows]
     for refine in (0, 3):
         res = robocal.calibrate(robocal.ur10(), q, m, base="estimate", tool="estimate",
                                 refine=refine, rng=0)

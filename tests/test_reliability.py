@@ -175,10 +175,10 @@ def test_bad_compensation_targets(bad):
 
 
 @pytest.mark.parametrize("bad, match", [
-    (with_nan(POS[:3], 1), r"position: NaN/inf in rows \[1\]"),
-    (POS[:3] + 1j, r"position: expected real numbers.*complex"),
-    ([["a", "b", "c"]] * 3, r"position: expected real numbers"),
-    (POS[:3].T[:, :2], r"position: expected positions of shape \(3, 3\) in mm"),
+    (with_nan(POS[:3], 1), r"measured: NaN/inf in rows \[1\]"),
+    (POS[:3] + 1j, r"measured: expected real numbers.*complex"),
+    ([["a", "b", "c"]] * 3, r"measured: expected real numbers"),
+    (POS[:3].T[:, :2], r"measured: expected positions of shape \(3, 3\) in mm"),
 ])
 def test_write_measurements_bad_positions(bad, match, tmp_path):
     with pytest.raises(ValueError, match=match):
@@ -363,7 +363,7 @@ def test_write_measurements_never_overwrites_silently(tmp_path):
     before = f.read_bytes()
     with pytest.raises(FileExistsError, match="overwrite=True"):
         robocal.write_measurements(f, Q[:5], POS[:5], "rad")
-    with pytest.raises(ValueError, match="position: NaN/inf"):        # fails before writing
+    with pytest.raises(ValueError, match="measured: NaN/inf"):        # fails before writing
         robocal.write_measurements(f, Q[:3], with_nan(POS[:3], 0), "rad", overwrite=True)
     assert f.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]    # no temporary left
@@ -410,7 +410,7 @@ def test_a_failing_write_leaves_the_old_file(tmp_path, result, monkeypatch):
     (lambda t: t[:-3], "invalid JSON"),
     (lambda t: json.dumps({"format": "something else"}), "format .* expected"),
     (lambda t: json.dumps([1, 2, 3]), "not a robocal result file"),
-    (lambda t: t.replace('"version": 1', '"version": 99'), "newer robocal"),
+    (lambda t: t.replace('"version": 2', '"version": 99'), "newer robocal"),
 ])
 def test_load_result_damaged_files(tmp_path, result, damage, match):
     good = robocal.save_result(result, tmp_path / "good.json").read_text()

@@ -57,7 +57,7 @@ class UndeterminedFramesWarning(UserWarning):
 
 
 
-def kabsch(points, targets) -> np.ndarray:
+def kabsch(points, reference) -> np.ndarray:
     """Closed-form rigid registration (Kabsch/Umeyama without scale).
 
     The rotation ``R`` and translation ``b`` minimising
@@ -65,24 +65,24 @@ def kabsch(points, targets) -> np.ndarray:
 
     Parameters
     ----------
-    points, targets : (N, 3) arrays, mm, N >= 3 not all collinear.
+    points, reference : (N, 3) arrays, mm, N >= 3 not all collinear.
 
     Returns
     -------
-    (4, 4) homogeneous transform mapping ``points`` onto ``targets``, mm.
+    (4, 4) homogeneous transform mapping ``points`` onto ``reference``, mm.
 
     >>> p = np.eye(3) * 100.0
     >>> kabsch(p, p + [1.0, 2.0, 3.0])[:3, 3].round(9) + 0.0
     array([1., 2., 3.])
     """
-    p, m = _points(points, "points"), _points(targets, "targets")
+    p, m = _points(points, "points"), _points(reference, "reference")
     if p.shape != m.shape:
-        raise ValueError(f"points, targets: expected equal shapes (N, 3) mm, got {p.shape}, {m.shape}")
+        raise ValueError(f"points, reference: expected equal shapes (N, 3) mm, got {p.shape}, {m.shape}")
     if len(p) < 3:
         raise ValueError(f"points: expected at least 3 points (N, 3) mm, not all collinear, "
                          f"got {len(p)}")
     pc, mc = p.mean(axis=0), m.mean(axis=0)
-    for name, x, c in (("points", p, pc), ("targets", m, mc)):
+    for name, x, c in (("points", p, pc), ("reference", m, mc)):
         s = np.linalg.svd(x - c, compute_uv=False)
         if s[1] <= COLLINEAR_RTOL * max(s[0], 1e-300) or s[0] == 0:
             raise ValueError(f"{name}: the {len(x)} points are collinear or coincide (principal "
@@ -206,17 +206,17 @@ def _covariance(J, r, keep):
     return s2 * np.linalg.pinv(Jk.T @ Jk)
 
 
-def _check_inputs(robot, q, position):
+def _check_inputs(robot, q, measured):
     if not isinstance(robot, SerialRobot):
         raise ValueError(f"robot: expected a SerialRobot, got {type(robot).__name__}")
     q = check_joints(q, robot.n_joints)
     if q.ndim != 2 or len(q) < 3:
         raise ValueError(f"q: expected joint values (N >= 3, {robot.n_joints}) rad, got {q.shape}")
-    position = _points(position, "position")
-    if len(position) != len(q):
-        raise ValueError(f"position: expected ({len(q)}, 3) mm matching q, got {position.shape}")
-    check_millimetres(robot, q, position, "position")
-    return q, position
+    measured = _points(measured, "measured")
+    if len(measured) != len(q):
+        raise ValueError(f"measured: expected ({len(q)}, 3) mm matching q, got {measured.shape}")
+    check_millimetres(robot, q, measured, "measured")
+    return q, measured
 
 
 def _check_options(loss, f_scale, k, tool_guess, max_nfev, refit):
@@ -250,7 +250,7 @@ def _warn_undetermined(fit: "FrameFit", flange) -> None:
                   UndeterminedFramesWarning, stacklevel=3)
 
 
-def estimate_frames(robot, q, position, rng=None, loss="linear", f_scale=None, k=5.0,
+def estimate_frames(robot, q, measured, rng=None, loss="linear", f_scale=None, k=5.0,
                     tool_guess=None, max_nfev=200, refit=True) -> FrameFit:
     """Identify the base (measuring frame <- robot world) and tool (probe in flange) frames.
 
@@ -260,7 +260,7 @@ def estimate_frames(robot, q, position, rng=None, loss="linear", f_scale=None, k
         Kinematic model (nominal or calibrated); not modified.
     q : (N, n) array
         Joint values, rad.
-    position : (N, 3) array
+    measured : (N, 3) array
         Measured probe positions in the measuring (tracker) frame, mm.
     rng : ignored
         Accepted for the uniform signature; the fit is deterministic.
@@ -309,16 +309,16 @@ def estimate_frames(robot, q, position, rng=None, loss="linear", f_scale=None, k
     >>> fit.base[:3, 3].round(6) + 0.0, fit.tool.round(6) + 0.0
     (array([1000.,    0.,    0.]), array([  0.,   0., 100.]))
     """
-    q, position = _check_inputs(robot, q, position)
+    q, measured = _check_inputs(robot, q, measured)
     _check_options(loss, f_scale, k, tool_guess, max_nfev, refit)
     flange = robot.fk(q)
-    base0, tool0 = initial_frames(flange, position, tool_guess)
+    base0, tool0 = initial_frames(flange, measured, tool_guess)
     R0 = base0[:3, :3]
     x0 = np.concatenate([np.zeros(3), base0[:3, 3], tool0])
 
     def residual(x):
         base, tool = _unpack(x, R0)
-        return (probe_positions(flange, base, tool) - position).ravel()
+        return (probe_positions(flange, base, tool) - measured).ravel()
 
     def jac(x):
         return _jacobian(x, R0, flange)

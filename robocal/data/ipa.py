@@ -19,7 +19,7 @@ orientation in degrees; :func:`load_ipa` converts both).
 Example
 -------
 >>> data = load_ipa(series="D")          # doctest: +SKIP
->>> data.q.shape, data.position.shape    # doctest: +SKIP
+>>> data.q.shape, data.measured_position.shape    # doctest: +SKIP
 ((632, 6), (632, 3))
 """
 from __future__ import annotations
@@ -66,7 +66,7 @@ class IPAData:
         The CSV file read.
     q : (N, 6) array
         Joint angles, rad (shoulder_pan ... wrist_3, the controller's values).
-    position : (N, 3) array
+    measured_position : (N, 3) array
         Measured T-Mac probe position in the laser tracker's frame, mm.
     orientation : (N, 3, 3) array
         Measured T-Mac orientation in the tracker's frame, rotation matrices
@@ -92,7 +92,7 @@ class IPAData:
     series: str
     path: Path
     q: np.ndarray
-    position: np.ndarray
+    measured_position: np.ndarray
     orientation: np.ndarray
     commanded: np.ndarray
     temperature: np.ndarray
@@ -303,7 +303,7 @@ def load_ipa(path=None, series: str = "C") -> IPAData:
     return IPAData(
         series=str(series).upper(), path=file,
         q=_frozen(_columns(header, values, JOINT_COLUMNS, file)),
-        position=_frozen(_columns(header, values, POSITION_COLUMNS, file)),
+        measured_position=_frozen(_columns(header, values, POSITION_COLUMNS, file)),
         orientation=_frozen(intrinsic_xyz_to_rotation(
             np.deg2rad(_columns(header, values, ANGLE_COLUMNS, file)))),
         commanded=_frozen(commanded_pose(_columns(header, values, GOAL_COLUMNS, file))),

@@ -21,10 +21,10 @@ UNITS = ("rad", "deg")
 
 @dataclass(frozen=True, eq=False)
 class Measurements:
-    """Measured poses of a robot: q (N, n) rad, position (N, 3) mm, and the file read."""
+    """Measured poses of a robot: q (N, n) rad, measured_position (N, 3) mm, and the file read."""
 
     q: np.ndarray
-    position: np.ndarray
+    measured_position: np.ndarray
     path: Path | None = None
 
     def __len__(self) -> int:
@@ -198,14 +198,14 @@ def read_measurements(path, unit) -> Measurements:
     return Measurements(q, values[:, -3:], file)
 
 
-def write_measurements(path, q, position, unit, overwrite=False) -> Path:
+def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
     """Write poses as a measurement CSV (format in the module docstring), atomically.
 
     Parameters
     ----------
     path : str or Path
     q : (N, n) array, rad
-    position : (N, 3) array, mm
+    measured : (N, 3) array, mm
     unit : {"rad", "deg"}
         Unit the joint columns are written in (q itself is always rad).
     overwrite : bool
@@ -221,14 +221,14 @@ def write_measurements(path, q, position, unit, overwrite=False) -> Path:
     """
     unit = _check_unit(unit)
     q = as_real_array(q, "q", "joint values (N, n) in rad")
-    position = as_real_array(position, "position", "positions (N, 3) in mm")
+    measured = as_real_array(measured, "measured", "positions (N, 3) in mm")
     if q.ndim != 2 or len(q) == 0:
         raise ValueError(f"q: expected joint values of shape (N, n) in rad, N >= 1, "
                          f"got shape {q.shape}")
-    if position.shape != (len(q), 3):
-        raise ValueError(f"position: expected positions of shape ({len(q)}, 3) in mm "
-                         f"(N, 3) matching q, got shape {position.shape}")
-    for name, x in (("q", q), ("position", position)):
+    if measured.shape != (len(q), 3):
+        raise ValueError(f"measured: expected positions of shape ({len(q)}, 3) in mm "
+                         f"(N, 3) matching q, got shape {measured.shape}")
+    for name, x in (("q", q), ("measured", measured)):
         bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
         if bad.size:
             raise ValueError(f"{name}: NaN/inf in rows {bad[:10].tolist()}")
@@ -236,7 +236,7 @@ def write_measurements(path, q, position, unit, overwrite=False) -> Path:
     buf = _io.StringIO()
     buf.write(f"# robocal measurements: joints in {unit}, positions in mm\n")
     buf.write(",".join([f"q{i + 1}" for i in range(q.shape[1])] + ["x", "y", "z"]) + "\n")
-    for row in np.hstack([joints, position]):
+    for row in np.hstack([joints, measured]):
         buf.write(",".join(repr(float(v)) for v in row) + "\n")
     buf.write(f"# end: {len(q)} rows\n")
     return atomic_write(path, buf.getvalue(), overwrite)

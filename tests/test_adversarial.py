@@ -143,7 +143,6 @@ CASES = {
                    ("tol", lambda: robocal.compensate(Model(), ROBOT, Q[:2], tol=np.nan)),
                    ("model", lambda: robocal.compensate(NaNModel(), ROBOT, Q[:2]))],
     "compliance_offsets": [("compliance", lambda: robocal.data.compliance_offsets(ROBOT, Q, TEXT))],
-    "config_seed": [("config", lambda: robocal.nn.config_seed("adam"))],
     "coverage": [("truth", lambda: robocal.nn.coverage(np.full((3, 3), np.nan), Z3[:3],
                                                     Z3[:3] + 1))],
     "cx_blend": [("rng", lambda: robocal.ga.cx_blend(Z3, Z3, rng=1.5))],

@@ -36,13 +36,14 @@ from ..calibration.problem import (
 )
 from ..data.simulation import make_dataset, random_errors
 from ..kinematics.serial import kr6r900
+from ..paper import TABLE1_AFTER
 
 log = logging.getLogger(__name__)
 
 PEERS = ("roboticstoolbox", "pytorch_kinematics", "deap", "cma")
 PIP_HINT = "pip install -r requirements-bench.txt"
 #: the paper's Table 1 after-calibration MSE, per axis, mm^2, by training poses
-PAPER_TABLE1 = {10: 5.06e-4, 100: 2.04e-4, 1000: 1.34e-4}
+PAPER_TABLE1 = TABLE1_AFTER
 RACE_METHODS = ("ga", "de", "cma", "deap")
 _RACE_PEER = {"cma": "cma", "deap": "deap"}
 

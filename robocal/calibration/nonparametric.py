@@ -39,6 +39,7 @@ import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -65,7 +66,7 @@ MODEL_INFORMED = ("jacobian",)
 #: Non-parametric defaults: the network sees the joint values and learns the
 #: residual to the nominal pose P_i (what the paper's network is given, no
 #: more); ``inputs="pose", target="pose"`` is the paper's mapping P_i -> P_m.
-NN_DEFAULTS = {"inputs": "joints", "target": "residual"}
+NN_DEFAULTS = MappingProxyType({"inputs": "joints", "target": "residual"})
 MIN_POSES = 10
 
 

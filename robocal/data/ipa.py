@@ -30,6 +30,7 @@ import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -38,11 +39,12 @@ from ..kinematics.rotations import rpy_to_rotation
 
 ENV_VAR = "ROBOCAL_IPA_DATA"
 REPOSITORY = "https://github.com/christianlandgraf/ipa-robot-accuracy"
-SERIES_FILES = {"A": "Series_A/measurements_grid.csv",
-                "B": "Series_B/measurements_joint_configurations.csv",
-                "C": "Series_C/measurements_random_poses.csv",
-                "D": "Series_D/measurements_iso_cubes.csv"}
-SERIES_ROWS = {"A": 11911, "B": 1495, "C": 2773, "D": 632}  # data rows of the published files
+SERIES_FILES = MappingProxyType({"A": "Series_A/measurements_grid.csv",
+                                 "B": "Series_B/measurements_joint_configurations.csv",
+                                 "C": "Series_C/measurements_random_poses.csv",
+                                 "D": "Series_D/measurements_iso_cubes.csv"})
+# data rows of the published files
+SERIES_ROWS = MappingProxyType({"A": 11911, "B": 1495, "C": 2773, "D": 632})
 JOINT_COLUMNS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
                  "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
 GOAL_COLUMNS = ("Goal x", "Goal y", "Goal z", "Goal roll", "Goal pitch", "Goal yaw")

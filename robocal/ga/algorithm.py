@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -372,8 +373,8 @@ def _record(hist, fit, step, seconds, monitor, pop):
 #: ``n_best`` (truncation selection of the best half), ``sigma`` (a fixed Gaussian
 #: mutation step in gene units, 1 % of the initialisation width), ``mut_prob``
 #: (every gene mutates) and ``cx_indpb`` (uniform crossover of consecutive pairs).
-PAPER_GA_DEFAULTS = {"population": 30, "init_range": (1e-8, 1e-2), "n_best": 15,
-                     "sigma": 1e-4, "mut_prob": 1.0, "cx_indpb": 0.5}
+PAPER_GA_DEFAULTS = MappingProxyType({"population": 30, "init_range": (1e-8, 1e-2), "n_best": 15,
+                                      "sigma": 1e-4, "mut_prob": 1.0, "cx_indpb": 0.5})
 
 
 def evolve_paper(evaluate, genes, rng=None, generations=1000, population=30,

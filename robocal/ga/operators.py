@@ -6,6 +6,8 @@ Every random operator takes ``rng`` (seed or numpy Generator).
 """
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 
 from .._validate import check_array, check_float, check_int, check_rng
@@ -250,7 +252,8 @@ def one_fifth_rule(step, success_rate, target=0.2, factor=0.85):
     return step
 
 
-CROSSOVERS = {"blend": cx_blend, "line": cx_line, "sbx": cx_sbx}  # robocal's GA (evolve)
+#: robocal's GA (evolve): crossover name -> operator (read-only).
+CROSSOVERS = MappingProxyType({"blend": cx_blend, "line": cx_line, "sbx": cx_sbx})
 
 
 def mapped(fitness_one, map=map):

@@ -4,6 +4,13 @@ Internal: :func:`robocal.kinematics.fk_tables` validates its input and calls
 :func:`chain_population`. The work is cut into blocks of about ``_BLOCK``
 (table, pose) pairs that stay in cache; blocks run on a thread pool, since
 numpy releases the GIL inside its element-wise loops.
+
+The pool belongs to one call: it is started inside :func:`chain_population`
+with at most ``workers`` threads (:func:`pool_size`) and joined before the
+call returns, so no thread outlives the call and nothing is shared between
+calls. The blocks do not depend on the number of threads and each one is
+computed by the same operations wherever it runs, so every ``workers`` value
+gives bitwise the same numbers.
 """
 from __future__ import annotations
 
@@ -92,10 +99,23 @@ def _write_flange(cols, p, flange, out, tmp):
         out[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
 
 
-def chain_population(tables, q, joint_sign, base, flange, out):
+def pool_size(n_jobs: int, workers: int | None) -> int:
+    """Threads for ``n_jobs`` blocks: at most ``workers`` (``None``: ``os.cpu_count()``).
+
+    One thread (``1``) means the blocks run in the calling thread, with no pool.
+
+    >>> pool_size(5, None) == min(5, os.cpu_count() or 1), pool_size(5, 2), pool_size(1, 8)
+    (True, 2, 1)
+    """
+    limit = (os.cpu_count() or 1) if workers is None else int(workers)
+    return max(1, min(int(n_jobs), limit))
+
+
+def chain_population(tables, q, joint_sign, base, flange, out, workers=None):
     """Fill ``out`` (P, N, 4, 4) or (P, N, 3) with Eq. 4 for tables (P, n, 4) x q (N, n) rad.
 
-    Inputs must already be validated float64 arrays; returns ``out``.
+    Inputs must already be validated float64 arrays and ``workers`` an
+    integer >= 1 or ``None`` (see :func:`pool_size`); returns ``out``.
     """
     P, N = tables.shape[0], q.shape[0]
     qT = np.ascontiguousarray(q.T)  # (n, N): contiguous per joint
@@ -114,9 +134,9 @@ def chain_population(tables, q, joint_sign, base, flange, out):
         _block_chain(tables[ip], cq[:, kq], sq[:, kq], base, flange, out[ip, kq])
 
     jobs = [(slice(i, i + pb), kq) for i in range(0, P, pb) for kq in chunks]
-    workers = min(len(jobs), os.cpu_count() or 1)
-    if workers > 1:  # numpy releases the GIL inside the element-wise loops
-        with ThreadPoolExecutor(workers) as pool:
+    threads = pool_size(len(jobs), workers)
+    if threads > 1:  # numpy releases the GIL inside the element-wise loops
+        with ThreadPoolExecutor(threads, thread_name_prefix="robocal-fk") as pool:
             list(pool.map(trig, chunks))
             list(pool.map(chain, jobs))
     else:

@@ -40,6 +40,7 @@ import math
 import re
 import tomllib
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -50,10 +51,11 @@ from .rotations import rpy_to_rotation
 from .serial import SerialRobot, kr6r900
 from .ur import standard_to_mdh, ur10
 
-CONVENTIONS = {"modified": ("alpha", "a", "theta", "d"), "standard": ("theta", "d", "a", "alpha")}
-LENGTH_UNITS = {"mm": 1.0, "m": 1000.0}
-ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
-BUILT_IN = {"kr6r900": kr6r900, "ur10": ur10}
+CONVENTIONS = MappingProxyType({"modified": ("alpha", "a", "theta", "d"),
+                                "standard": ("theta", "d", "a", "alpha")})
+LENGTH_UNITS = MappingProxyType({"mm": 1.0, "m": 1000.0})
+ANGLE_UNITS = MappingProxyType({"rad": 1.0, "deg": math.pi / 180.0})
+BUILT_IN = MappingProxyType({"kr6r900": kr6r900, "ur10": ur10})
 _TOP_KEYS = {"name", "convention", "length_unit", "angle_unit", "joints", "base", "flange"}
 
 

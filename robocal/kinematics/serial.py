@@ -153,11 +153,32 @@ class SerialRobot:
         """Number of joints ``n``."""
         return self.mdh.shape[0]
 
-    def fk(self, q) -> np.ndarray:
-        """Flange poses (Eq. 4) for joint values ``q`` (..., n) rad -> (..., 4, 4) mm."""
+    def fk(self, q, *, workers: int | None = None) -> np.ndarray:
+        """Flange poses (Eq. 4) for joint values ``q`` (..., n) rad -> (..., 4, 4) mm.
+
+        Parameters
+        ----------
+        q : (..., n) array
+            Joint values, rad.
+        workers : int or None
+            Threads computing the poses (see :func:`fk_tables`): ``None``
+            up to ``os.cpu_count()``, ``1`` in the calling thread, ``k`` at
+            most ``k``. The poses are bitwise the same for every value.
+
+        Returns
+        -------
+        (..., 4, 4) array of flange poses, mm.
+
+        Examples
+        --------
+        >>> r = kr6r900()
+        >>> q = np.zeros((2, 6))
+        >>> bool((r.fk(q, workers=1) == r.fk(q)).all())
+        True
+        """
         q = check_joints(q, self.n_joints)
         flat = q.reshape(-1, self.n_joints)
-        out = fk_tables(self, self.mdh[None], flat)[0]
+        out = fk_tables(self, self.mdh[None], flat, workers=workers)[0]
         return out.reshape(q.shape[:-1] + (4, 4))
 
     def with_errors(self, errors) -> "SerialRobot":
@@ -172,8 +193,12 @@ class SerialRobot:
                            self.joint_sign, self.name)
 
 
-def fk_tables(robot: SerialRobot, tables, q, out=None) -> np.ndarray:
+def fk_tables(robot: SerialRobot, tables, q, out=None, *, workers: int | None = None) -> np.ndarray:
     """Population forward kinematics: every table with every joint vector.
+
+    The (table, pose) pairs are cut into blocks of about 16384 that run on a
+    thread pool of this call (numpy releases the GIL in its element-wise
+    loops); the pool is joined before the function returns.
 
     Parameters
     ----------
@@ -185,6 +210,11 @@ def fk_tables(robot: SerialRobot, tables, q, out=None) -> np.ndarray:
         Joint values, rad.
     out : (P, N, 4, 4) float64 array, optional
         Buffer to fill (saves the allocation when called repeatedly).
+    workers : int or None
+        Most threads to use: ``None`` (default) up to ``os.cpu_count()``,
+        ``1`` computes in the calling thread (no pool), ``k >= 1`` at most
+        ``k``. Never more threads than blocks. The result is bitwise the same
+        for every value.
 
     Returns
     -------
@@ -196,23 +226,26 @@ def fk_tables(robot: SerialRobot, tables, q, out=None) -> np.ndarray:
     >>> fk_tables(r, np.stack([r.mdh, r.mdh]), np.zeros((3, 6))).shape
     (2, 3, 4, 4)
     """
-    return _population(robot, tables, q, out, (4, 4))
+    return _population(robot, tables, q, out, (4, 4), workers)
 
 
-def fk_tables_positions(robot: SerialRobot, tables, q, out=None) -> np.ndarray:
+def fk_tables_positions(robot: SerialRobot, tables, q, out=None, *,
+                        workers: int | None = None) -> np.ndarray:
     """Flange positions only, (P, n, 4) tables x (N, n) rad -> (P, N, 3) mm.
 
     Same as ``fk_tables(robot, tables, q)[..., :3, 3]`` but cheaper (what a
-    position-based calibration needs).
+    position-based calibration needs); ``out`` is a (P, N, 3) buffer and
+    ``workers`` limits the threads as in :func:`fk_tables`.
 
     >>> r = kr6r900()
-    >>> fk_tables_positions(r, r.mdh[None], np.zeros((1, 6))).round(9) + 0.0
+    >>> fk_tables_positions(r, r.mdh[None], np.zeros((1, 6)), workers=1).round(9) + 0.0
     array([[[980.,   0., 435.]]])
     """
-    return _population(robot, tables, q, out, (3,))
+    return _population(robot, tables, q, out, (3,), workers)
 
 
-def _population(robot, tables, q, out, tail):
+def _population(robot, tables, q, out, tail, workers=None):
+    workers = check_int(workers, "workers", minimum=1, allow_none=True)
     n = robot.n_joints
     tables = _check_table(tables, "tables", n)
     if tables.ndim != 3:
@@ -225,7 +258,8 @@ def _population(robot, tables, q, out, tail):
         out = np.empty((P, N) + tail)
     elif out.shape != (P, N) + tail or out.dtype != np.float64:
         raise ValueError(f"out: expected a float64 array of shape {(P, N) + tail}, got {out.shape}")
-    return chain_population(tables, q, robot.joint_sign, robot.base, robot.flange, out)
+    return chain_population(tables, q, robot.joint_sign, robot.base, robot.flange, out,
+                            workers)
 
 
 def mdh_transform(alpha, a, theta, d) -> np.ndarray:

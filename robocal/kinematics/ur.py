@@ -34,10 +34,13 @@ UR10_DH = np.array([[0.0, 127.3, 0.0, np.pi / 2],
                     [0.0, 163.941, 0.0, np.pi / 2],
                     [0.0, 115.7, 0.0, -np.pi / 2],
                     [0.0, 92.2, 0.0, 0.0]])
+UR10_DH.setflags(write=False)
 UR10_LIMITS = np.tile([-2 * np.pi, 2 * np.pi], (6, 1))  # rad, every joint +-360 deg
+UR10_LIMITS.setflags(write=False)
 #: ROS ``base_link`` <- UR's DH base: a half turn about z. The commanded poses
 #: of the ipa-robot-accuracy data are given in ``base_link``.
 UR10_ROS_BASE = np.diag([-1.0, -1.0, 1.0, 1.0])
+UR10_ROS_BASE.setflags(write=False)
 
 
 def standard_dh_transform(theta, d, a, alpha) -> np.ndarray:

@@ -13,7 +13,7 @@ from .mlp import (
                   torch_generator,
                   train_network,
 )
-from .search import SearchResult, SearchSpace, config_seed, search_networks, split_validation
+from .search import SearchResult, SearchSpace, search_networks, split_validation
 from .sequence import (
                   SequenceModel,
                   commanded_directions,
@@ -22,4 +22,4 @@ from .sequence import (
                   sequence_windows,
 )
 
-__all__ = ['batch_key', 'BatchedNetworks', 'build_mlp', 'commanded_directions', 'config_seed', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse', 'NetworkConfig', 'Normalizer', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_sequential', 'TrainedNetwork', 'TrainingHistory']
+__all__ = ['batch_key', 'BatchedNetworks', 'build_mlp', 'commanded_directions', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse', 'NetworkConfig', 'Normalizer', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_sequential', 'TrainedNetwork', 'TrainingHistory']

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 import torch
@@ -498,8 +499,10 @@ def _rmsprop(p, g, state, lr, t):
     p.sub_(lr * (g / sq.sqrt().add_(EPS)))
 
 
-_UPDATES = {"adam": (2, _adam), "adamw": (2, lambda p, g, s, lr, t: _adam(p, g, s, lr, t, ADAMW_DECAY)),
-            "sgd": (0, lambda p, g, s, lr, t: p.sub_(lr * g)), "rmsprop": (1, _rmsprop)}
+# optimizer name -> (state tensors per parameter, update step); read-only
+_UPDATES = MappingProxyType({
+    "adam": (2, _adam), "adamw": (2, lambda p, g, s, lr, t: _adam(p, g, s, lr, t, ADAMW_DECAY)),
+    "sgd": (0, lambda p, g, s, lr, t: p.sub_(lr * g)), "rmsprop": (1, _rmsprop)})
 
 
 class _Optimizer:

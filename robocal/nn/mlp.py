@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import logging
 from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 
 import numpy as np
 import torch
@@ -26,16 +27,19 @@ from ..kinematics.serial import as_real_array
 
 log = logging.getLogger(__name__)
 
-ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "sigmoid": torch.nn.Sigmoid,
-               "elu": torch.nn.ELU, "softplus": torch.nn.Softplus, "linear": torch.nn.Identity}
-LOSSES = {"mae": torch.nn.functional.l1_loss, "mse": torch.nn.functional.mse_loss,
-          "huber": torch.nn.functional.smooth_l1_loss}
-OPTIMIZERS = {"adam": torch.optim.Adam, "adamw": torch.optim.AdamW, "sgd": torch.optim.SGD,
-              "rmsprop": torch.optim.RMSprop, "lbfgs": torch.optim.LBFGS}
+#: Name -> torch activation class, loss function, optimizer class (read-only mappings).
+ACTIVATIONS = MappingProxyType({"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU,
+                                "sigmoid": torch.nn.Sigmoid, "elu": torch.nn.ELU,
+                                "softplus": torch.nn.Softplus, "linear": torch.nn.Identity})
+LOSSES = MappingProxyType({"mae": torch.nn.functional.l1_loss, "mse": torch.nn.functional.mse_loss,
+                           "huber": torch.nn.functional.smooth_l1_loss})
+OPTIMIZERS = MappingProxyType({"adam": torch.optim.Adam, "adamw": torch.optim.AdamW,
+                               "sgd": torch.optim.SGD, "rmsprop": torch.optim.RMSprop,
+                               "lbfgs": torch.optim.LBFGS})
 #: Inner iterations of one L-BFGS "epoch" (one ``LBFGS.step`` on the full batch).
 LBFGS_ITERATIONS = 5
 STOP_REASONS = ("plateau", "max_epochs", "no_holdout", "diverged")
-DTYPES = {"float32": torch.float32, "float64": torch.float64}
+DTYPES = MappingProxyType({"float32": torch.float32, "float64": torch.float64})
 
 
 def _choice(name: str, value, valid: dict) -> None:
@@ -210,8 +214,12 @@ class Normalizer:
 
 
 def build_mlp(n_in: int, n_out: int, config: NetworkConfig = NetworkConfig(),
-              generator: torch.Generator | None = None) -> torch.nn.Sequential:
+              generator: torch.Generator | None = None, *, rng=None) -> torch.nn.Sequential:
     """The multilayer perceptron of ``config``, Glorot-uniform weights, zero biases.
+
+    The weights are drawn from ``generator`` only: the layers are allocated
+    without torch's default initialisation, so torch's global generator
+    (``torch.manual_seed``) is neither read nor advanced.
 
     Parameters
     ----------
@@ -221,20 +229,40 @@ def build_mlp(n_in: int, n_out: int, config: NetworkConfig = NetworkConfig(),
         Layer sizes, activations and dtype.
     generator : torch.Generator, optional
         Source of the initial weights (seed it for reproducible networks).
+    rng : seed or numpy Generator, optional
+        Used without ``generator``: the weights come from
+        ``torch_generator(rng)``, so the same seed gives the same network
+        (``None``: fresh entropy, a different network each call).
+
+    Returns
+    -------
+    torch.nn.Sequential
+        Linear layers, each followed by its activation, in ``config.dtype``.
 
     Examples
     --------
     >>> net = build_mlp(2, 2, NetworkConfig(hidden=(4,)), torch.Generator().manual_seed(0))
     >>> [tuple(p.shape) for p in net.parameters()]
     [(4, 2), (4,), (2, 4), (2,)]
+    >>> a, b = (build_mlp(2, 2, NetworkConfig(hidden=(4,)), rng=7) for _ in range(2))
+    >>> bool(torch.equal(a[0].weight, b[0].weight))
+    True
     """
-    for name, v in (("n_in", n_in), ("n_out", n_out)):
-        if int(v) < 1:
-            raise ValueError(f"{name}: expected an integer >= 1, got {v!r}")
-    sizes = (int(n_in),) + config.hidden + (int(n_out),)
+    n_in, n_out = (check_int(v, name, minimum=1) for name, v in (("n_in", n_in), ("n_out", n_out)))
+    if not isinstance(config, NetworkConfig):
+        raise ValueError(f"config: expected a NetworkConfig, got {type(config).__name__}")
+    if generator is None:
+        generator = torch_generator(rng)
+    elif not isinstance(generator, torch.Generator):
+        raise ValueError(f"generator: expected a torch.Generator or None, got "
+                         f"{type(generator).__name__} (pass a seed or numpy Generator as rng=)")
+    elif rng is not None:
+        raise ValueError("generator, rng: give one of them, not both")
+    sizes = (n_in,) + config.hidden + (n_out,)
     layers: list[torch.nn.Module] = []
     for k, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
-        lin = torch.nn.Linear(a, b, dtype=DTYPES[config.dtype])
+        # skip_init: no draw from torch's global generator for the default init
+        lin = torch.nn.utils.skip_init(torch.nn.Linear, a, b, dtype=DTYPES[config.dtype])
         with torch.no_grad():
             torch.nn.init.xavier_uniform_(lin.weight, generator=generator)
             lin.bias.zero_()

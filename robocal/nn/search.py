@@ -24,10 +24,13 @@ are the tasks of :func:`robocal.parallel.run_tasks`: ``executor=`` (a
 ``concurrent.futures`` executor or a ``dask.distributed.Client``) spreads a
 generation over processes or a cluster (``max_group`` splits large groups into
 more tasks); a ``map``-like callable (``map=pool.map``) still works. Each configuration
-trains with a seed derived from the configuration itself and the search's
-seed, so its fitness does not depend on the executor or the generation (nor,
-beyond ~1e-9 of batched arithmetic, on the grouping), and configurations seen
-before are not trained again.
+trains with its own seed, drawn from the search's ``rng`` (a stream of seeds
+split off it, :func:`robocal.parallel.task_seeds`) when the configuration
+first appears, in population order, before any task is sent out; so its
+fitness does not depend on the executor (nor, beyond ~1e-9 of batched
+arithmetic, on the grouping), the same ``rng`` gives the same search and
+another ``rng`` another one, and configurations seen before are not trained
+again.
 
 The GA (:func:`search_networks`) keeps the paper's operator order (Sect. 2
 pseudocode: selection, mutation, recombination) and is built not to collapse
@@ -50,7 +53,6 @@ of the genes.
 """
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
 import time
@@ -60,7 +62,7 @@ import numpy as np
 
 from .._validate import check_float, check_int, check_rng
 from ..ga.operators import sel_best, sel_tournament
-from ..parallel import _check_executor, run_tasks
+from ..parallel import _check_executor, run_tasks, task_seeds
 from . import mlp as N
 from .batched import batch_key, train_batched
 
@@ -234,19 +236,6 @@ class SearchSpace:
         return self.decode(np.random.default_rng(rng).random(self.n_genes))
 
 
-def config_seed(config: N.NetworkConfig, seed: int = 0) -> int:
-    """Training seed of ``config`` in a search seeded with ``seed`` (stable across processes).
-
-    >>> config_seed(N.NetworkConfig(), 1) == config_seed(N.NetworkConfig(), 1)
-    True
-    """
-    if not isinstance(config, N.NetworkConfig):
-        raise ValueError(f"config: expected a NetworkConfig, got {type(config).__name__}")
-    check_int(seed, "seed")
-    digest = hashlib.sha256(f"{seed}|{config!r}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") >> 1
-
-
 # --------------------------------------------------------------------------- fitness
 def train_fitness(task) -> list:
     """Train a group of configurations to convergence and score them.
@@ -256,21 +245,21 @@ def train_fitness(task) -> list:
     batched model (each with its own stopping rule). Returns one dict per
     configuration: ``fitness`` (validation MSE, mean squared distance, mm^2;
     :data:`PENALTY` when not finite), ``train_mse`` (the fitted rows, same
-    unit), ``epochs`` run, ``best_epoch`` and ``stop_reason``. A module-level
-    function, so a process pool can run it.
+    unit), ``epochs`` run, ``best_epoch``, ``stop_reason`` and the training
+    ``seed``. A module-level function, so a process pool can run it.
     """
     x, y, x_val, y_val, configs, seeds, threads = task
     nets = train_batched(x, y, list(configs), rng=list(seeds), num_threads=threads)
     pred = nets.predict(x_val)
     err = np.mean(np.sum((pred - y_val[None]) ** 2, axis=-1), axis=-1)
     out = []
-    for e, h in zip(err, nets.histories):
+    for e, h, seed in zip(err, nets.histories, seeds):
         best = h.best_epoch if 0 <= h.best_epoch < h.epochs else h.epochs - 1
         train = float(h.train_mse[best]) * y.shape[1]
         out.append({"fitness": float(e) if np.isfinite(e) else PENALTY,
                     "train_mse": train if np.isfinite(train) else PENALTY,
                     "epochs": h.epochs, "best_epoch": int(h.best_epoch),
-                    "stop_reason": h.stop_reason})
+                    "stop_reason": h.stop_reason, "seed": int(seed)})
     return out
 
 
@@ -296,7 +285,8 @@ def split_validation(x, y, val_fraction: float = 0.2, rng=None):
 
 def _groups(todo, max_group):
     """Configurations -> batched groups: one per (batch_key, batch size), in
-    chunks of at most ``max_group`` members (order: sorted by repr)."""
+    chunks of at most ``max_group`` members (groups and members in the order
+    the configurations come)."""
     groups: dict = {}
     for c in todo:   # one batched model per batch size (no padded rows); depths mix
         groups.setdefault((batch_key(c), c.batch_size), []).append(c)
@@ -310,17 +300,20 @@ def _groups(todo, max_group):
 class _Fitness:
     """Decode, group, run the groups as tasks, cache: the fitness of a whole population at once."""
 
-    def __init__(self, space, data, seed, map_fn, executor, threads, max_group):
-        self.space, self.data, self.seed, self.map = space, data, seed, map_fn
+    def __init__(self, space, data, seeds, map_fn, executor, threads, max_group):
+        self.space, self.data, self.seeds, self.map = space, data, seeds, map_fn
         self.executor, self.threads, self.max_group = executor, threads, max_group
         self.cache: dict = {}
+        self.seed: dict = {}      # NetworkConfig -> its training seed
         self.generation = 0
 
     def __call__(self, configs) -> tuple[np.ndarray, int]:
-        todo = sorted({c for c in configs if c not in self.cache}, key=repr)
+        todo = list(dict.fromkeys(c for c in configs if c not in self.cache))  # first seen first
+        # one seed per new configuration, drawn here (in this process, in population order)
+        # from the search's seed stream: independent of executors, grouping and repr
+        self.seed.update(zip(todo, (int(s) for s in task_seeds(self.seeds, len(todo)))))
         groups = _groups(todo, self.max_group)
-        tasks = [(*self.data, g, tuple(config_seed(c, self.seed) for c in g), self.threads)
-                 for g in groups]
+        tasks = [(*self.data, g, tuple(self.seed[c] for c in g), self.threads) for g in groups]
         if self.map is not None:
             results = self.map(train_fitness, tasks)
         else:
@@ -362,7 +355,7 @@ class SearchResult:
         Every distinct configuration scored, best first.
     records : dict
         NetworkConfig -> its training record (fitness, train_mse, epochs,
-        best_epoch, stop_reason; see :func:`train_fitness`).
+        best_epoch, stop_reason, seed; see :func:`train_fitness`).
     population : (population, n_genes) array
         The last generation's genomes (in [0, 1]).
     seconds : float
@@ -447,7 +440,9 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
         (x, y) is split off (seeded by ``rng``). Never pass the test set.
     space : SearchSpace
     rng : seed or numpy Generator
-        Seeds the GA, the split and (through :func:`config_seed`) every training.
+        Seeds the GA, the split and every training: each new configuration
+        gets the next seed of a stream drawn from ``rng``
+        (:func:`robocal.parallel.task_seeds`; ``records[c]["seed"]``).
     population, generations : int
         GA sizes (the paper: 30 individuals, 500 generations).
     executor : concurrent.futures.Executor, dask.distributed.Client or None
@@ -457,8 +452,8 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
         (spawn, not fork: a forked child of a process that has run torch can
         hang); a Dask cluster: ``Client(LocalCluster(n_workers=2,
         threads_per_worker=1))`` or ``Client("tcp://host:8786")``. The result
-        is the same for every executor (each network's seed comes from
-        :func:`config_seed`, results are collected in task order). A failing
+        is the same for every executor (each network's seed is drawn from
+        ``rng`` before the tasks go out, results are collected in task order). A failing
         group raises :class:`robocal.parallel.TaskError` naming the generation
         and the group.
     map : callable, optional
@@ -523,8 +518,8 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
         _check_executor(executor)
     if max_group is not None and (int(max_group) != max_group or max_group < 1):
         raise ValueError(f"max_group: expected None or an integer >= 1, got {max_group!r}")
-    seed = int(rng.integers(2**62))
-    fitness = _Fitness(space, data, seed, map, executor, num_threads,
+    seeds = np.random.default_rng(int(rng.integers(2**62)))   # the training seeds' own stream
+    fitness = _Fitness(space, data, seeds, map, executor, num_threads,
                        None if max_group is None else int(max_group))
 
     pop = rng.random((population, space.n_genes))
@@ -578,5 +573,5 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
     best = configs[int(np.argmin(fit))]
     seen = sorted(((c, r["fitness"]) for c, r in fitness.cache.items()), key=lambda kv: kv[1])
     history = {k: np.asarray(v) for k, v in hist.items()}
-    return SearchResult(best, float(fitness.cache[best]["fitness"]), config_seed(best, seed), history,
+    return SearchResult(best, float(fitness.cache[best]["fitness"]), fitness.seed[best], history,
                         tuple(seen), dict(fitness.cache), pop, time.perf_counter() - t0)

@@ -93,8 +93,11 @@ def _step_inputs(windows: np.ndarray, joints) -> np.ndarray:
 class _LSTMHead(torch.nn.Module):
     def __init__(self, n_in: int, hidden: int, n_out: int):
         super().__init__()
-        self.lstm = torch.nn.LSTM(n_in, hidden, batch_first=True)
-        self.head = torch.nn.Linear(hidden, n_out)
+        # allocated uninitialised (meta device, then empty): torch's default init would draw
+        # from its global generator; fit_sequence initialises every parameter from its rng
+        self.lstm = torch.nn.LSTM(n_in, hidden, batch_first=True, device="meta")
+        self.head = torch.nn.Linear(hidden, n_out, device="meta")
+        self.to_empty(device="cpu")
 
     def forward(self, x):
         out, _ = self.lstm(x)

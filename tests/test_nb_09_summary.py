@@ -46,6 +46,8 @@ def glue_names(name: str) -> tuple:
         for node in ast.walk(tree):
             if isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.JoinedStr):
                 any_call.append(_pattern(node.args[0]))
+            if isinstance(node, ast.Call) and _glues_many(node):
+                dynamic = True    # book/_support's glue_all(values) or Published.glue()
             if not (isinstance(node, ast.Call) and node.args
                     and getattr(node.func, "id", getattr(node.func, "attr", "")) == "glue"):
                 continue
@@ -59,6 +61,12 @@ def glue_names(name: str) -> tuple:
     if dynamic:
         return literal | constants, patterns + any_call
     return literal, patterns
+
+
+def _glues_many(call: ast.Call) -> bool:
+    """A call that glues a whole mapping: ``glue_all(values)`` or ``published.glue()``."""
+    name = getattr(call.func, "id", getattr(call.func, "attr", ""))
+    return name == "glue_all" or (name == "glue" and not call.args)
 
 
 def _pattern(fstring: ast.JoinedStr):

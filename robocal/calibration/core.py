@@ -38,7 +38,7 @@ from .geometric import fit_geometric
 from .hybrid import fit_hybrid
 from .hybrid_cv import fit_hybrid_cv
 from .identification import Identifiability, identifiability
-from .nonparametric import fit_nn
+from .nonparametric import OUTPUTS, fit_nn
 from .problem import Fit, Problem, fit_de, fit_ga, fit_lm
 from .results import CalibrationResult, UndeterminedWarning
 
@@ -238,13 +238,17 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         mm^2), ``bounds`` ((0.02 rad, 2 mm)), ``encoding`` ("identifiable" or
         "raw") and any :class:`robocal.GAOptions` field; de --
         ``max_seconds``, ``target``, ``maxiter``, ``popsize``, ``bounds``,
-        ``encoding``, scipy options; nn -- ``inputs``, ``target`` and any
+        ``encoding``, scipy options; nn -- ``inputs``, ``output`` and any
         :class:`robocal.NetworkConfig` field; hybrid -- those of nn and lm plus
         ``harmonics`` ("auto", 0 for no joint maps, or a number) and ``ridge``.
 
     Returns
     -------
     CalibrationResult (or the method's own result type, see ``method``)
+        Every one keeps the result contract (:mod:`robocal.calibration.results`):
+        ``predict``, ``compensate``, ``robot`` and ``nominal`` in the frame of
+        the measurements, ``history`` with "train_mse", "val_mse" (mm^2 per
+        pose) and "seconds", ``train_mse``, ``summary()``.
 
     Raises
     ------
@@ -292,17 +296,34 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         _warn_frame_trap(problem)
     fit = _run_method(method, problem, rng, options)
     seconds = time.perf_counter() - t0
+    frame_info = {}
+    if isinstance(frames, FrameFit):
+        frame_info["frames"] = frames
+    elif frames is not None:
+        frame_info["frames_given"] = frames
     if not isinstance(fit, Fit):   # a method with its own result type
-        return dataclasses.replace(fit, seconds=seconds)
+        return dataclasses.replace(fit, seconds=seconds, info={**fit.info, **frame_info})
     history = {k: np.asarray(v, dtype=float) for k, v in fit.history.items()}
     calibrated = fit.robot if fit.robot is not None else framed.with_errors(fit.errors)
-    info = dict(fit.info)
-    if isinstance(frames, FrameFit):
-        info["frames"] = frames
-    elif frames is not None:
-        info["frames_given"] = frames
-    return CalibrationResult(method, calibrated, robot, np.array(fit.errors), history,
-                             seconds, problem.ident, tuple(fit.parameters), info)
+    info = {**fit.info, **frame_info, "n_train": len(problem.q),
+            "n_val": 0 if problem.q_val is None else len(problem.q_val)}
+    return CalibrationResult(method, calibrated, _nominal_of(method, framed, calibrated, info),
+                             np.array(fit.errors), history, seconds, problem.ident,
+                             tuple(fit.parameters), info)
+
+
+def _nominal_of(method: str, framed: SerialRobot, calibrated: SerialRobot,
+                info: dict) -> SerialRobot:
+    """The nominal table in the frames of the calibrated robot (the result contract's
+    ``nominal``): the framed robot the method started from; for "frames" the robot with
+    its fitted frames; for "geometric" the table with its jointly fitted base and tool."""
+    if method == "frames":
+        return calibrated
+    if method == "geometric":
+        return SerialRobot(framed.mdh, np.asarray(info["base"], float),
+                           np.asarray(info["tool"], float), framed.limits, framed.joint_sign,
+                           framed.name)
+    return framed
 
 
 def _run_method(method: str, problem: Problem, rng, options: dict):
@@ -389,6 +410,10 @@ def check_options(method: str, options: dict) -> None:
     their option objects. ``ValueError`` (``TypeError`` for a wrong type) naming
     the option.
     """
+    if method == "nn" and "target" in options:
+        raise ValueError("target: the 'nn' option that says what the network predicts is "
+                         "called output ('residual' or 'pose'); target is a goal MSE in mm^2 "
+                         "(ga, de)")
     names = _option_names(method)
     if names is not None:
         unknown = sorted(set(options) - names)
@@ -398,9 +423,9 @@ def check_options(method: str, options: dict) -> None:
     for name, value in options.items():
         if name == "tol":
             check_float(value, name, minimum=0, strict=method in ("lm", "hybrid"))
-        elif name == "target" and method == "nn":
-            continue        # the network's target kind ("residual" or "pose")
-        elif name == "inputs" or name == "config":
+        elif name == "output" and method == "nn":
+            check_choice(value, name, OUTPUTS)
+        elif name in ("inputs", "config"):
             continue
         elif name == "harmonics" and method == "hybrid_cv":
             continue        # a list of candidates, checked by calibration_hybrid_cv

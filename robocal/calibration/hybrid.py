@@ -30,7 +30,8 @@ from .compensation import compensate
 from .frames import apply_frames, check_registration, check_registration_fit, kabsch
 from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .nonparametric import NNCalibrationResult, fit_nn
-from .problem import Problem, fit_lm
+from .problem import Problem, fit_lm, mse
+from .results import ResultContract
 
 #: Network of the hybrid method unless ``config`` or config fields are given:
 #: three tanh layers of 64, Adam with a slow decay, at most 300 epochs, stopped
@@ -42,9 +43,10 @@ LM_OPTIONS = ("max_nfev", "tol", "refine")
 MAP_OPTIONS = ("harmonics", "ridge")
 
 
-@dataclass(frozen=True, eq=False)
-class HybridCalibrationResult:
-    """Outcome of the ``"hybrid"`` calibration (mm, rad).
+@dataclass(frozen=True, eq=False, repr=False)
+class HybridCalibrationResult(ResultContract):
+    """Outcome of the ``"hybrid"`` calibration (mm, rad); keeps the result contract
+    of :mod:`robocal.calibration.results`.
 
     Attributes
     ----------
@@ -53,8 +55,9 @@ class HybridCalibrationResult:
     robot : SerialRobot
         The LM-calibrated robot (frames included), in the measurement frame.
     nominal : SerialRobot
-        The robot the LM step started from (the framed nominal robot when the
-        frames were estimated).
+        The robot the LM step started from, in the frame of the measurements
+        (the framed nominal robot when the frames were given or estimated):
+        ``robot`` less the LM errors.
     parametric : CalibrationResult
         The LM step's result.
     network : NNCalibrationResult
@@ -66,11 +69,14 @@ class HybridCalibrationResult:
         Rigid transform from the training measurement frame to this result's
         (identity unless :func:`reregister_base` moved it), mm.
     history : dict of (epochs,) arrays
-        The network's "train_mse", "val_mse" (mm^2, of the hybrid prediction),
-        "train_loss", "seconds"; "lm_train_mse" the LM step's final MSE.
+        The network's "train_mse" (on the rows it fitted), "holdout_mse",
+        "val_mse" (of the hybrid prediction), all mm^2 per pose, "train_loss",
+        "seconds"; "lm_train_mse" the LM step's final MSE (mm^2 per pose).
     seconds : float
         Wall time of the calibration.
     info : dict
+        "lm", "nn" (the steps' info), "inputs", "harmonics", "n_train", "n_val",
+        "train_mse" (of :meth:`predict` on all training poses, mm^2 per pose).
     """
 
     method: str
@@ -86,7 +92,11 @@ class HybridCalibrationResult:
 
     @property
     def train_mse(self) -> float:
-        """Final training MSE of the hybrid prediction, mm^2."""
+        """MSE of :meth:`predict` on all the training poses, mm^2 per pose (results saved
+        before it was recorded, without ``info["train_mse"]``: the network's last epoch
+        on the rows it fitted)."""
+        if "train_mse" in self.info:
+            return float(self.info["train_mse"])
         return float(self.history["train_mse"][-1])
 
     def _map_shift(self, flat) -> np.ndarray:
@@ -113,12 +123,6 @@ class HybridCalibrationResult:
         p = p @ self.frame[:3, :3].T + self.frame[:3, 3]
         return p.reshape(q.shape[:-1] + (3,))
 
-    def report(self, q, measured):
-        """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
-        (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""
-        from .report import model_report
-        return model_report(self, q, measured)
-
     def predict(self, q) -> np.ndarray:
         """LM prediction + joint map + network: q (..., n) rad -> (..., 3) mm."""
         q = check_joints(q, self.robot.n_joints)
@@ -129,9 +133,14 @@ class HybridCalibrationResult:
 
     def compensate(self, q_nominal, targets=None, **options) -> np.ndarray:
         """Joint commands (N, n) rad whose predicted positions reach ``targets``
-        (N, 3) mm (default: the nominal positions of ``q_nominal``); see
-        :func:`robocal.compensate`."""
+        (N, 3) mm in the frame of the measurements (default: where :attr:`nominal`
+        puts ``q_nominal``); see :func:`robocal.compensate`."""
         return compensate(self, self.nominal, q_nominal, targets, **options)
+
+    def _summary_extra(self) -> dict:
+        return {"harmonics": int(self.info.get("harmonics", 0)),
+                "lm_train_mse_mm2": float(self.parametric.train_mse),
+                "epochs": int(len(self.network.history["train_mse"]))}
 
 
 def _split_options(options: dict) -> tuple:
@@ -195,15 +204,18 @@ def fit_hybrid(problem: Problem, rng=None, inputs="joints", config=None, num_thr
     fit = fit_lm(problem, None, **lm_opts)
     parametric = _parametric(problem, fit, time.perf_counter() - t0)
     jmap, lm_problem = _joint_map(problem, parametric.robot, **map_opts)
-    net = fit_nn(lm_problem, rng, inputs=inputs, target="residual",
+    net = fit_nn(lm_problem, rng, inputs=inputs, output="residual",
                  config=HYBRID_CONFIG if config is None else config,
                  num_threads=num_threads, **nn_opts)
     history = dict(net.history)
     history["lm_train_mse"] = np.array([parametric.train_mse])
     info = {"lm": parametric.info, "nn": net.info, "inputs": inputs,
-            "harmonics": 0 if jmap is None else jmap.harmonics}
-    return HybridCalibrationResult("hybrid", parametric.robot, problem.robot, parametric, net,
-                                   jmap, np.eye(4), history, time.perf_counter() - t0, info)
+            "harmonics": 0 if jmap is None else jmap.harmonics, "n_train": len(problem.q),
+            "n_val": 0 if problem.q_val is None else len(problem.q_val)}
+    result = HybridCalibrationResult("hybrid", parametric.robot, problem.robot, parametric, net,
+                                     jmap, np.eye(4), history, time.perf_counter() - t0, info)
+    return dataclasses.replace(result, info={
+        **info, "train_mse": mse(result.predict(problem.q), problem.measured)})
 
 
 def reregister_base(result, q, measured):
@@ -213,6 +225,8 @@ def reregister_base(result, q, measured):
     onto ``measured``; the identified geometry (and network) are kept. For a
     :class:`HybridCalibrationResult` the network's residual turns with ``T``;
     for a :class:`robocal.CalibrationResult` the robot's base is ``T @ base``.
+    Either way ``nominal`` moves with it (``T @ nominal.base``), so compensation's
+    default targets are in the new frame too.
 
     Parameters
     ----------
@@ -251,6 +265,10 @@ def reregister_base(result, q, measured):
     T = kabsch(predicted, m)
     check_registration_fit(T, predicted, m)
     robot = apply_frames(result.robot, T, np.zeros(3))
+    moved = {"robot": robot}
+    if isinstance(getattr(result, "nominal", None), SerialRobot) and \
+            "nominal" in {f.name for f in dataclasses.fields(result)}:
+        moved["nominal"] = apply_frames(result.nominal, T, np.zeros(3))
     if isinstance(result, HybridCalibrationResult):
-        return dataclasses.replace(result, robot=robot, frame=T @ result.frame)
-    return dataclasses.replace(result, robot=robot)
+        return dataclasses.replace(result, frame=T @ result.frame, **moved)
+    return dataclasses.replace(result, **moved)

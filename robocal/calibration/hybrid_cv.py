@@ -30,6 +30,7 @@ from .geometric import _data, _end_robot, _gauss_newton, _start, fit_geometric
 from .hybrid import HYBRID_CONFIG
 from .joint_maps import JointMap, JointRangeWarning, fit_joint_map
 from .nonparametric import MIN_POSES, fit_nn
+from .results import ResultContract
 
 #: Harmonics tried by :func:`fit_hybrid_cv` (0: no map, the geometric model alone).
 HARMONIC_CANDIDATES = (0, 2, 4, 8, 16, 32, 64, 96)
@@ -95,9 +96,10 @@ class NetworkChoice:
     holdout: np.ndarray = field(repr=False)
 
 
-@dataclass(frozen=True, eq=False)
-class MappedCalibrationResult:
-    """Outcome of ``calibrate(..., method="hybrid_cv")`` (mm, rad).
+@dataclass(frozen=True, eq=False, repr=False)
+class MappedCalibrationResult(ResultContract):
+    """Outcome of ``calibrate(..., method="hybrid_cv")`` (mm, rad); keeps the result
+    contract of :mod:`robocal.calibration.results`.
 
     Attributes
     ----------
@@ -113,7 +115,7 @@ class MappedCalibrationResult:
         :meth:`compensate` uses its Jacobian and, by default, its positions as
         the targets.
     parametric : CalibrationResult
-        The geometric stage (method "geometric"; its ``framed_nominal`` is
+        The geometric stage (method "geometric"; its ``nominal`` is this
         ``nominal``).
     joint_map : JointMap or None
         The map on top of it (None when the cross-validation chose none).
@@ -127,7 +129,7 @@ class MappedCalibrationResult:
     seconds : float
         Wall time of the calibration.
     info : dict
-        "map_ridge".
+        "map_ridge", "n_train", "n_val".
     network : NNCalibrationResult or None
         The residual network on top of geometry and map (None: none chosen).
     network_choice : NetworkChoice or None
@@ -155,11 +157,6 @@ class MappedCalibrationResult:
         """Training MSE of the whole model (:meth:`predict`), mm^2."""
         return float(self.history["train_mse"][-1])
 
-    @property
-    def framed_nominal(self) -> SerialRobot:
-        """The nominal table in the frame of the measurements: ``nominal`` (see there)."""
-        return self.nominal
-
     def _flat(self, q):
         q = check_joints(q, self.robot.n_joints)
         return q, q.reshape(-1, self.robot.n_joints)
@@ -181,18 +178,18 @@ class MappedCalibrationResult:
             p = p + self.network.predict(flat) - self.robot.fk(flat)[:, :3, 3]
         return p.reshape(q.shape[:-1] + (3,))
 
-    def report(self, q, measured):
-        """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
-        (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""
-        from .report import model_report
-        return model_report(self, q, measured)
-
     def compensate(self, q_nominal, targets=None, **options) -> np.ndarray:
         """Joint commands (N, n) rad whose predicted positions (:meth:`predict`) reach
         ``targets`` (N, 3) mm in the frame of the measurements (default: where
         :attr:`nominal` puts ``q_nominal``); see :func:`robocal.compensate`."""
         from .compensation import compensate
         return compensate(self, self.nominal, q_nominal, targets, **options)
+
+    def _summary_extra(self) -> dict:
+        return {"harmonics": self.harmonics,
+                "network": None if self.network is None else list(
+                    self.network.info["config"].hidden),
+                "geometric_train_mse_mm2": float(self.history["geometric_train_mse"][-1])}
 
 
 def _fit_map(robot, q, measured, harmonics: int, ridge: float = MAP_RIDGE) -> JointMap:
@@ -258,11 +255,11 @@ def _map_problem(problem, robot, jmap, rows):
     """The calibration problem of the network: rows of the training poses, the map's shift
     taken out of the measurements, the geometric robot as its robot."""
     q = problem.q[rows]
-    target = problem.measured[rows]
+    measured = problem.measured[rows]
     if jmap is not None:
-        target = target - (jmap.predict(robot, q) - robot.fk(q)[:, :3, 3])
-    return dataclasses.replace(problem, robot=robot, q=q, target=target, q_val=None,
-                               target_val=None)
+        measured = measured - (jmap.predict(robot, q) - robot.fk(q)[:, :3, 3])
+    return dataclasses.replace(problem, robot=robot, q=q, measured=measured, q_val=None,
+                               measured_val=None)
 
 
 def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATES, folds=5,
@@ -286,7 +283,7 @@ def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATE
     sq = [np.sum((base - data.position[held]) ** 2, axis=1)]
     sub = _map_problem(problem, end, jmap, rest)
     for k, hidden in enumerate(cands):
-        net = fit_nn(sub, rng, inputs="joints", target="residual", config=HYBRID_CONFIG,
+        net = fit_nn(sub, rng, inputs="joints", output="residual", config=HYBRID_CONFIG,
                      hidden=hidden, **nn_options)
         p = base + net.predict(data.q[held]) - end.fk(data.q[held])[:, :3, 3]
         sq.append(np.sum((p - data.position[held]) ** 2, axis=1))
@@ -361,15 +358,18 @@ def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=1.0,
     net = None
     if net_choice.hidden is not None:
         net = fit_nn(_map_problem(problem, geo.robot, jmap, np.arange(len(problem.q))), seed,
-                     inputs="joints", target="residual", config=HYBRID_CONFIG,
+                     inputs="joints", output="residual", config=HYBRID_CONFIG,
                      hidden=net_choice.hidden, **nn_options)
     hist = {k: np.asarray(v, dtype=float) for k, v in geo.history.items()}
-    parametric = CalibrationResult("geometric", geo.robot, problem.robot, np.array(geo.errors),
+    nominal = SerialRobot(problem.robot.mdh, np.asarray(geo.info["base"], float),
+                          np.asarray(geo.info["tool"], float), problem.robot.limits,
+                          problem.robot.joint_sign, problem.robot.name)
+    sizes = {"n_train": len(problem.q), "n_val": 0 if problem.q_val is None else len(problem.q_val)}
+    parametric = CalibrationResult("geometric", geo.robot, nominal, np.array(geo.errors),
                                    hist, float(hist["seconds"][-1]), problem.ident,
-                                   tuple(geo.parameters), dict(geo.info))
-    result = MappedCalibrationResult("hybrid_cv", geo.robot, parametric.framed_nominal,
-                                     parametric, jmap, choice, {}, 0.0, {"map_ridge": map_ridge},
-                                     net, net_choice)
+                                   tuple(geo.parameters), {**geo.info, **sizes})
+    result = MappedCalibrationResult("hybrid_cv", geo.robot, nominal, parametric, jmap, choice,
+                                     {}, 0.0, {"map_ridge": map_ridge, **sizes}, net, net_choice)
 
     def mse_of(q, target):
         if q is None:

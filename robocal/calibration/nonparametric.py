@@ -20,9 +20,11 @@ geometric parameter. Two choices shape it:
   The first three give the network nothing beyond what the paper's network is
   given (the joints and the nominal pose P_i); ``"joints"`` is the default.
 
-* ``target`` -- what it predicts: ``"pose"`` the measured position ``P_m``
+* ``output`` -- what it predicts: ``"pose"`` the measured position ``P_m``
   itself (the paper), or ``"residual"`` the difference ``P_m - P_i`` to the
-  nominal model, added back to ``P_i`` when predicting.
+  nominal model, added back to ``P_i`` when predicting. (It was called
+  ``target`` before; ``target`` now means only a goal MSE, the GA's and DE's
+  stopping option, and ``targets`` compensation's goal positions.)
 
 The network is :mod:`robocal.nn`'s: by default (:data:`NN_CONFIG`) the
 paper's two tanh layers of 50 with a linear output, fitted by full-batch
@@ -48,11 +50,13 @@ from ..kinematics.serial import SerialRobot, check_joints
 from ..nn.mlp import LBFGS_CONFIG, NetworkConfig, TrainedNetwork, fit_network, torch_threads
 from .compensation import compensate
 from .problem import Problem, mse
+from .results import ResultContract
 
 log = logging.getLogger(__name__)
 
 INPUTS = ("pose", "pose_matrix", "joints", "jacobian")
-TARGETS = ("pose", "residual")
+#: What the network may predict (the ``output`` option and field).
+OUTPUTS = ("pose", "residual")
 #: The network of the "nn" method unless ``config`` or config fields are given:
 #: the paper's 2 x 50 tanh + linear network fitted by full-batch L-BFGS on the
 #: MSE, stopped on the plateau of a holdout carved from the training poses
@@ -64,8 +68,8 @@ NN_CONFIG = LBFGS_CONFIG
 MODEL_INFORMED = ("jacobian",)
 #: Non-parametric defaults: the network sees the joint values and learns the
 #: residual to the nominal pose P_i (what the paper's network is given, no
-#: more); ``inputs="pose", target="pose"`` is the paper's mapping P_i -> P_m.
-NN_DEFAULTS = {"inputs": "joints", "target": "residual"}
+#: more); ``inputs="pose", output="pose"`` is the paper's mapping P_i -> P_m.
+NN_DEFAULTS = {"inputs": "joints", "output": "residual"}
 MIN_POSES = 10
 
 
@@ -114,36 +118,44 @@ def nn_features(robot: SerialRobot, q, inputs: str = "jacobian", joints=None) ->
     return np.concatenate([T[:, :3, 3], T[:, :3, 0], T[:, :3, 1]], axis=1)
 
 
-@dataclass(frozen=True, eq=False)
-class NNCalibrationResult:
-    """Outcome of the ``"nn"`` calibration (mm, rad).
+@dataclass(frozen=True, eq=False, repr=False)
+class NNCalibrationResult(ResultContract):
+    """Outcome of the ``"nn"`` calibration (mm, rad); keeps the result contract of
+    :mod:`robocal.calibration.results`.
 
     Attributes
     ----------
     method : str
         ``"nn"``.
     robot : SerialRobot
-        The nominal robot it was given (a network has no MDH table).
+        The framed nominal robot the network corrects (a network has no
+        calibrated MDH table): with ``output="residual"`` :meth:`predict` is
+        ``robot``'s position plus the network's output; it is in the frame of
+        the measurements (with the given or estimated frames).
     network : TrainedNetwork
-        The trained network with its normalisers.
-    inputs, target : str
-        The feature set and the predicted quantity.
+        The trained network with its normalisers (its ``history`` is per
+        coordinate, see :class:`robocal.nn.mlp.TrainingHistory`).
+    inputs, output : str
+        The feature set and what the network predicts (:data:`OUTPUTS`).
     joints : tuple of int
         Joints fed to the ``"joints"`` inputs.
     history : dict of (epochs,) arrays
-        "train_mse" and "val_mse" (mm^2, NaN without a validation set),
-        "train_loss" (normalised units) and "seconds" since the start.
+        "train_mse" (on the rows fitted), "holdout_mse" (on the rows that
+        decide the stop) and "val_mse" (on the caller's validation set, NaN
+        without one), all mm^2 per pose; "train_loss" (normalised units) and
+        "seconds" since the start.
     seconds : float
         Wall time of the calibration.
     info : dict
-        Configuration and sizes.
+        Configuration and sizes; "train_mse" the returned network's MSE on all
+        the training poses (mm^2 per pose, :attr:`train_mse`).
     """
 
     method: str
     robot: SerialRobot
     network: TrainedNetwork = field(repr=False)
     inputs: str
-    target: str
+    output: str
     joints: tuple
     history: dict = field(repr=False)
     seconds: float
@@ -151,13 +163,17 @@ class NNCalibrationResult:
 
     @property
     def nominal(self) -> SerialRobot:
-        """The nominal robot (same as ``robot``)."""
+        """The framed nominal robot (the same as ``robot``: a network result has no
+        calibrated table)."""
         return self.robot
 
     @property
     def train_mse(self) -> float:
-        """Training MSE of the returned network (its best holdout epoch) on the
-        rows it was fitted to, mm^2 per pose."""
+        """MSE of :meth:`predict` on all the training poses (those fitted and those
+        held out to stop), mm^2 per pose. Results saved before it was recorded
+        (``info["train_mse"]`` missing) give the best epoch's MSE on the fitted rows."""
+        if "train_mse" in self.info:
+            return float(self.info["train_mse"])
         return float(self.history["train_mse"][self.info.get("best_epoch", -1)])
 
     @property
@@ -165,18 +181,12 @@ class NNCalibrationResult:
         """True when training stopped on the holdout plateau."""
         return self.info.get("stop_reason") == "plateau"
 
-    def report(self, q, measured):
-        """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
-        (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""
-        from .report import model_report
-        return model_report(self, q, measured)
-
     def predict(self, q) -> np.ndarray:
         """Predicted measured flange positions: q (..., n) rad -> (..., 3) mm."""
         q = check_joints(q, self.robot.n_joints)
         flat = q.reshape(-1, self.robot.n_joints)
         out = self.network.predict(nn_features(self.robot, flat, self.inputs, self.joints))
-        if self.target == "residual":
+        if self.output == "residual":
             out = out + self.robot.fk(flat)[:, :3, 3]
         return out.reshape(q.shape[:-1] + (3,))
 
@@ -184,9 +194,16 @@ class NNCalibrationResult:
         """Joint commands (N, n) rad whose predicted positions reach ``targets``.
 
         See :func:`robocal.compensate`; ``targets`` (N, 3) mm default to the
-        nominal positions of ``q_nominal``.
+        positions of ``q_nominal`` on :attr:`nominal` (the framed nominal robot),
+        whose Jacobian drives the iteration.
         """
-        return compensate(self, self.robot, q_nominal, targets, **options)
+        return compensate(self, self.nominal, q_nominal, targets, **options)
+
+    def _summary_extra(self) -> dict:
+        return {"inputs": self.inputs, "output": self.output,
+                "epochs": int(len(self.history["train_mse"])),
+                "best_epoch": self.info.get("best_epoch"),
+                "stop_reason": self.info.get("stop_reason")}
 
 
 def _config(config, options: dict) -> NetworkConfig:
@@ -194,7 +211,7 @@ def _config(config, options: dict) -> NetworkConfig:
     unknown = sorted(set(options) - fields)
     if unknown:
         raise ValueError(f"options: unknown option(s) {unknown} for method 'nn'; valid are "
-                         f"inputs, target, config, num_threads and {sorted(fields)}")
+                         f"inputs, output, config, num_threads and {sorted(fields)}")
     base = NN_CONFIG if config is None else config
     if not isinstance(base, NetworkConfig):
         raise ValueError(f"config: expected a NetworkConfig, got {type(base).__name__}")
@@ -216,7 +233,7 @@ def _check_size(problem: Problem) -> None:
 
 
 def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
-           target=NN_DEFAULTS["target"], config=None, num_threads=1,
+           output=NN_DEFAULTS["output"], config=None, num_threads=1,
            **options) -> NNCalibrationResult:
     """Train the calibration network on a validated problem (the ``"nn"`` method).
 
@@ -228,7 +245,8 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     rng : seed or numpy Generator
         Seeds the weights and the batch order (same seed, same numbers).
     inputs : {"jacobian", "joints", "pose_matrix", "pose"}
-    target : {"residual", "pose"}
+    output : {"residual", "pose"}
+        What the network predicts (:data:`OUTPUTS`).
     config : NetworkConfig, optional
         Defaults to :data:`NN_CONFIG`; ``**options`` override its fields
         (``epochs``, ``hidden``, ``activation``, ``loss``, ``optimizer``, ...).
@@ -240,18 +258,18 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     NNCalibrationResult
     """
     _choice("inputs", inputs, INPUTS)
-    _choice("target", target, TARGETS)
+    _choice("output", output, OUTPUTS)
     cfg = _config(config, options)
     _check_size(problem)
     robot = problem.robot
     joints = position_joints(robot, problem.q) if inputs == "joints" else ()
-    shell = NNCalibrationResult("nn", robot, None, inputs, target, joints, {}, 0.0)
+    shell = NNCalibrationResult("nn", robot, None, inputs, output, joints, {}, 0.0)
     sets = [(problem.q, problem.measured)]
     if problem.q_val is not None:
         sets.append((problem.q_val, problem.measured_val))
     # per set: features, the offset added to the network output, measured positions
     sets = [(nn_features(robot, qs, inputs, joints),
-             robot.fk(qs)[:, :3, 3] if target == "residual" else 0.0, m) for qs, m in sets]
+             robot.fk(qs)[:, :3, 3] if output == "residual" else 0.0, m) for qs, m in sets]
     x, offset, measured = sets[0]
     y = measured - offset
     t0 = time.perf_counter()
@@ -272,9 +290,10 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     net = dataclasses.replace(net, history=dataclasses.replace(h, val_mse=rec[:, 0] / d_out))
     info = {"config": cfg, "n_inputs": x.shape[1], "n_train": len(x),
             "n_holdout": h.n_holdout, "best_epoch": h.best_epoch, "stop_reason": h.stop_reason,
-            "model_informed": inputs in MODEL_INFORMED}
-    log.debug("nn calibration (%s -> %s): %s, train MSE %.3g mm^2", inputs, target,
-              h.stop_reason, history["train_mse"][h.best_epoch])
+            "model_informed": inputs in MODEL_INFORMED,
+            "train_mse": mse(net.predict(x) + offset, measured)}
+    log.debug("nn calibration (%s -> %s): %s, train MSE %.3g mm^2", inputs, output,
+              h.stop_reason, info["train_mse"])
     return dataclasses.replace(shell, network=net, history=history,
                                seconds=float(rec[-1, 1]), info=info)
 

@@ -58,6 +58,7 @@ cannot predict. Units: millimetres and radians.
 """
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import importlib
 import json
@@ -74,8 +75,19 @@ from ..nn.serialize import sequential_in, sequential_out
 
 FORMAT = "robocal.calibration_result"
 #: Version 2 names saved classes by their stable names (:data:`SAVED_TYPES`); version 1 files
-#: (robocal 0.1) named them by module path, and still load.
-VERSION = 2
+#: (robocal 0.1) named them by module path, and still load. Version 3: a
+#: :class:`robocal.CalibrationResult`'s ``nominal`` is the framed nominal table (the result
+#: contract); in older files it is the unframed robot passed in, and loading frames it
+#: (:func:`robocal.calibration.results.legacy_framed_nominal`).
+VERSION = 3
+
+#: Fields renamed since a file could hold them: class name -> {old field: new field}.
+#: A stored old name is read as the new one (files of every version).
+RENAMED_FIELDS = MappingProxyType({
+    "NNCalibrationResult": MappingProxyType({"target": "output"}),
+})
+
+_READING_VERSION = contextvars.ContextVar("robocal_result_version", default=VERSION)
 
 #: Stable name of every class a result file may hold -> where the class lives now. A file
 #: stores the stable name, so moving a module never breaks a saved file: only this table
@@ -343,6 +355,12 @@ def _dataclass_value(obj, where, depth):
     if not isinstance(stored, dict):
         raise _Bad(where, f"{cls.__name__}: expected a dict of fields, got {_kind(stored)}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    renamed = RENAMED_FIELDS.get(cls.__name__, {})
+    if any(old in stored for old in renamed):
+        clash = [new for old, new in renamed.items() if old in stored and new in stored]
+        if clash:
+            raise _Bad(f"{where}.{clash[0]}", "stored under both its old and its new name")
+        stored = {renamed.get(k, k): v for k, v in stored.items()}
     unknown = sorted(set(stored) - set(fields))
     if unknown:
         raise _Bad(f"{where}.{unknown[0]}", f"{cls.__name__} has no field {unknown[0]!r}")
@@ -364,7 +382,18 @@ def _dataclass_value(obj, where, depth):
     except (ValueError, TypeError, IndexError, KeyError, AttributeError) as e:
         raise _Bad(where, f"cannot rebuild {cls.__name__}: {e}") from None
     _check_value(out, where)
-    return out
+    return _upgrade(out, where)
+
+
+def _upgrade(obj, where):
+    """A value of an older file in today's meaning (see :data:`VERSION`)."""
+    from .results import CalibrationResult, legacy_framed_nominal
+    if isinstance(obj, CalibrationResult) and _READING_VERSION.get() < 3:
+        try:
+            return dataclasses.replace(obj, nominal=legacy_framed_nominal(obj))
+        except (ValueError, TypeError, KeyError, AttributeError) as e:
+            raise _Bad(f"{where}.nominal", f"cannot frame the nominal robot: {e}") from None
+    return obj
 
 
 _HINTS = {}
@@ -419,6 +448,7 @@ _INT, _STR, _BOOL = (int,), (str,), (bool,)
 _INFO = {"nfev": _INT, "njev": _INT, "status": _INT, "refine": _INT, "generations": _INT,
          "evaluations": _INT, "n_inputs": _INT, "n_train": _INT, "n_holdout": _INT,
          "best_epoch": _INT, "harmonics": _INT, "message": _STR, "stop_reason": _STR,
+         "n_val": _INT, "train_mse": (float,),
          "encoding": _STR, "inputs": _STR, "model_informed": _BOOL, "lm": (dict,),
          "nn": (dict,), "std": (dict,), "frames_given": (dict,), "genes": (np.ndarray,),
          "outliers": (np.ndarray,)}
@@ -527,11 +557,11 @@ def _check_value(obj, where):
                    for j in obj.joints):
             raise _Bad(f"{where}.joints", f"expected joint indices 0..{n - 1}, got {obj.joints}")
         from .nonparametric import INPUTS as NN_INPUTS
-        from .nonparametric import TARGETS as NN_TARGETS
-        if obj.inputs not in NN_INPUTS or obj.target not in NN_TARGETS:
-            raise _Bad(f"{where}.inputs", f"expected inputs in {sorted(NN_INPUTS)} and target "
-                                          f"in {sorted(NN_TARGETS)}, got {obj.inputs!r}, "
-                                          f"{obj.target!r}")
+        from .nonparametric import OUTPUTS as NN_OUTPUTS
+        if obj.inputs not in NN_INPUTS or obj.output not in NN_OUTPUTS:
+            raise _Bad(f"{where}.inputs", f"expected inputs in {sorted(NN_INPUTS)} and output "
+                                          f"in {sorted(NN_OUTPUTS)}, got {obj.inputs!r}, "
+                                          f"{obj.output!r}")
         _check_history(obj.history, f"{where}.history")
         _check_info(obj.info, f"{where}.info", "NNCalibrationResult")
         if not -len(obj.history["train_mse"]) <= obj.info.get("best_epoch", -1) < \
@@ -843,6 +873,7 @@ def load_result(path):
     """
     path = Path(path)
     doc = read_result_document(path)
+    token = _READING_VERSION.set(doc["version"])
     try:
         result = _decode(doc["result"], "result", 0)
         if not dataclasses.is_dataclass(result):
@@ -854,4 +885,6 @@ def load_result(path):
     except RecursionError:
         raise FileFormatError(path, "nested too deeply", field="result",
                               prefix="not a robocal result ") from None
+    finally:
+        _READING_VERSION.reset(token)
     return result

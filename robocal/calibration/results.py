@@ -1,5 +1,28 @@
-"""The result of :func:`robocal.calibrate` for the geometric methods, and the
-flange-position errors every result reports.
+"""The result of :func:`robocal.calibrate` for the geometric methods, the
+contract every calibration result keeps, and the flange-position errors every
+result reports.
+
+The result contract
+-------------------
+Every method of :data:`robocal.METHODS` returns a frozen dataclass
+(:class:`CalibrationResult` for lm, ga, de, frames and geometric;
+:class:`robocal.NNCalibrationResult`, :class:`robocal.HybridCalibrationResult`,
+:class:`robocal.MappedCalibrationResult`) that answers the same questions the
+same way, in the frame of the measurements (positions mm, joints rad):
+
+* ``predict(q)``: (N, n) rad -> (N, 3) mm, where the model puts the measured point;
+* ``compensate(q, targets=None)``: commands (N, n) rad whose ``predict`` lands
+  on ``targets`` (N, 3) mm, by default on ``nominal``'s positions at ``q`` (where
+  the commands were meant to go); see :func:`robocal.compensate`;
+* ``robot``: the calibrated robot, framed (its ``fk`` is in the measuring frame);
+  for the network, which has no table, the framed nominal robot it corrects;
+* ``nominal``: the nominal MDH table in the frames the result uses (given,
+  estimated or fitted): ``robot`` less the identified table errors;
+* ``history``: a dict of 1-D arrays with at least "train_mse" and "val_mse"
+  (mm^2 per pose, NaN without a validation set) and "seconds";
+* ``train_mse``: mm^2 per pose of ``predict`` on the training poses;
+* ``summary()``: a dict of plain values; ``repr``: one short line;
+* :func:`robocal.save_result` / :func:`robocal.load_result` round trip.
 
 Units: millimetres and radians; MSE in mm^2 per pose.
 """
@@ -20,18 +43,92 @@ class UndeterminedWarning(UserWarning):
     """The data cannot determine everything the fit claims (rank-deficient poses)."""
 
 
-@dataclass(frozen=True, eq=False)
-class CalibrationResult:
-    """Outcome of :func:`calibrate` (mm, rad).
+class ResultContract:
+    """What every calibration result shares: ``summary()``, a one-line ``repr``, ``report``.
+
+    Mixed into the result dataclasses (declared with ``repr=False``); a result
+    provides ``method``, ``robot``, ``nominal``, ``history``, ``seconds``,
+    ``info``, ``train_mse`` and ``predict``.
+    """
+
+    def _summary_extra(self) -> dict:
+        return {}
+
+    def summary(self) -> dict:
+        """Plain values that describe the result (no arrays).
+
+        Keys: "method", "type", "robot" (name), "n_joints", "n_train" (training
+        poses, None where the result does not know), "train_mse_mm2" and
+        "val_mse_mm2" (mm^2 per pose, NaN without a validation set),
+        "train_rms_mm", "seconds", "frames" ("none", "given", "estimated" or
+        "fitted"), and method-specific entries.
+        """
+        val = self.history.get("val_mse") if isinstance(self.history, dict) else None
+        val = float(np.asarray(val, float)[-1]) if val is not None and len(val) else float("nan")
+        train = float(self.train_mse)
+        n = self.info.get("n_train") if isinstance(self.info, dict) else None
+        out = {"method": self.method, "type": type(self).__name__, "robot": self.robot.name,
+               "n_joints": int(self.robot.n_joints),
+               "n_train": None if n is None else int(n),
+               "train_mse_mm2": train, "val_mse_mm2": val,
+               "train_rms_mm": float(np.sqrt(train)), "seconds": float(self.seconds),
+               "frames": _frames_kind(self)}
+        out.update(self._summary_extra())
+        return out
+
+    def __repr__(self) -> str:
+        s = self.summary()
+        n = "?" if s["n_train"] is None else s["n_train"]
+        return (f"{s['type']}(method={s['method']!r}, robot={s['robot']!r}, poses={n}, "
+                f"train_mse_mm2={s['train_mse_mm2']:.4g}, frames={s['frames']!r}, "
+                f"seconds={s['seconds']:.3g})")
+
+    def report(self, q, measured):
+        """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
+        (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""
+        from .report import model_report
+        return model_report(self, q, measured)
+
+    @property
+    def framed_nominal(self) -> SerialRobot:
+        """The same as :attr:`nominal` (kept for code written when ``nominal`` was the
+        unframed robot passed in)."""
+        return self.nominal
+
+
+def _frames_kind(result) -> str:
+    """"none", "given", "estimated" or "fitted": where the result's frames come from."""
+    if result.method in ("frames", "geometric", "hybrid_cv"):
+        return "fitted"
+    info = dict(result.info) if isinstance(result.info, dict) else {}
+    part = getattr(result, "parametric", None)
+    if part is not None and isinstance(part.info, dict):
+        info = {**part.info, **info}
+    if "frames" in info or info.get("frames_estimated"):
+        return "estimated"
+    if "frames_given" in info:
+        return "given"
+    return "none"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class CalibrationResult(ResultContract):
+    """Outcome of :func:`calibrate` (mm, rad); keeps the result contract of
+    :mod:`robocal.calibration.results`.
 
     Attributes
     ----------
     method : str
     robot : SerialRobot
-        The calibrated robot (nominal table + ``errors``; for "frames" the
-        nominal table with re-estimated base and tool frames).
+        The calibrated robot in the frame of the measurements (nominal table +
+        ``errors`` in the given or estimated frames; for "frames" the nominal
+        table with the fitted base and tool frames; for "geometric" with its
+        jointly fitted ones).
     nominal : SerialRobot
-        The robot that was passed in (unchanged).
+        The nominal table in the same frames as ``robot``: ``robot`` less
+        ``errors`` (for "frames", ``robot`` itself). Compensation's default
+        targets are its positions. (It was the unframed robot passed in before
+        result-file version 3; such files are converted when loaded.)
     errors : (n, 4) ndarray
         Identified MDH table errors (rad for alpha/theta, mm for a/d).
     history : dict of (iterations,) arrays
@@ -47,7 +144,16 @@ class CalibrationResult:
         What the method fitted: the ``free`` error names (lm), the table
         errors ("raw" encoding) or identifiable coordinates z1.. (ga, de).
     info : dict
-        Method details (generations, stop reason, nfev, ...).
+        Method details (generations, stop reason, nfev, ...); "n_train" and
+        "n_val" the numbers of poses.
+
+    Examples
+    --------
+    >>> from robocal import ur10, sample_joints, calibrate
+    >>> r = ur10(); q = sample_joints(r, 30, rng=0)
+    >>> res = calibrate(r, q, r.fk(q)[:, :3, 3])
+    >>> res.summary()["n_train"], res.summary()["frames"]
+    (30, 'none')
     """
 
     method: str
@@ -59,12 +165,6 @@ class CalibrationResult:
     identifiability: Identifiability = field(repr=False)
     parameters: tuple = ()
     info: dict = field(default_factory=dict, repr=False)
-
-    def report(self, q, measured):
-        """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
-        (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""
-        from .report import model_report
-        return model_report(self, q, measured)
 
     def predict(self, q) -> np.ndarray:
         """Calibrated flange positions: q (..., n) rad -> (..., 3) mm."""
@@ -80,34 +180,34 @@ class CalibrationResult:
         """Identified parameter combinations (free name -> what it absorbs)."""
         return dict(self.identifiability.combinations)
 
-    @property
-    def framed_nominal(self) -> SerialRobot:
-        """The nominal table in the frame of the measurements: ``nominal`` with the
-        estimated (``info["frames"]``) or given (``info["frames_given"]``) base and
-        tool frames; ``nominal`` itself when none were used. For "geometric", which
-        refits base and tool jointly with the table, the nominal table with *those*
-        frames (``info["base"]``, ``info["tool"]``: the same frames as ``robot``), so
-        that ``robot`` and ``framed_nominal`` differ by ``errors`` alone."""
-        if self.method == "geometric" and "base" in self.info and "tool" in self.info:
-            r = self.nominal
-            return SerialRobot(r.mdh, np.asarray(self.info["base"], float),
-                               np.asarray(self.info["tool"], float), r.limits, r.joint_sign,
-                               r.name)
-        frames = self.info.get("frames")
-        if frames is not None:
-            return apply_frames(self.nominal, frames.base, frames.tool)
-        given = self.info.get("frames_given")
-        if given is not None:
-            return _with_frames(self.nominal, given["base"], given["tool"])
-        return self.nominal
-
     def compensate(self, q_nominal, targets=None, **options) -> np.ndarray:
         """Joint commands (N, n) rad that make this model land on ``targets``
-        (N, 3) mm in the frame of the measurements (default: where the framed
-        nominal model puts ``q_nominal``, :attr:`framed_nominal`); see
+        (N, 3) mm in the frame of the measurements (default: where
+        :attr:`nominal` puts ``q_nominal``), driven by ``nominal``'s Jacobian; see
         :func:`robocal.compensate`."""
         from .compensation import compensate
-        return compensate(self, self.framed_nominal, q_nominal, targets, **options)
+        return compensate(self, self.nominal, q_nominal, targets, **options)
+
+    def _summary_extra(self) -> dict:
+        return {"parameters": len(self.parameters)}
+
+
+def legacy_framed_nominal(result: CalibrationResult) -> SerialRobot:
+    """What ``framed_nominal`` was for a result whose ``nominal`` is the unframed robot
+    passed in (files saved before format version 3): ``nominal`` with the estimated
+    (``info["frames"]``) or given (``info["frames_given"]``) frames, for "geometric"
+    with its jointly fitted ``info["base"]``, ``info["tool"]``."""
+    r, info = result.nominal, result.info
+    if result.method == "geometric" and "base" in info and "tool" in info:
+        return SerialRobot(r.mdh, np.asarray(info["base"], float),
+                           np.asarray(info["tool"], float), r.limits, r.joint_sign, r.name)
+    frames = info.get("frames")
+    if frames is not None:
+        return apply_frames(r, frames.base, frames.tool)
+    given = info.get("frames_given")
+    if given is not None:
+        return _with_frames(r, given["base"], given["tool"])
+    return r
 
 
 def position_errors(predicted, measured) -> dict:

@@ -46,7 +46,7 @@ def test_paper_network_converges_by_default():
     data = robocal.make_dataset(ROBOT, TRUE, 366, rng=4)
     train, test = paper_split(data, rng=5)
     res = robocal.calibrate(ROBOT, train.q, train.measured_position, method="nn",
-                            inputs="pose", target="pose", hidden=(50, 50), rng=0)
+                            inputs="pose", output="pose", hidden=(50, 50), rng=0)
     assert res.info["stop_reason"] == "plateau"
     best = res.info["best_epoch"]
     assert len(res.history["train_mse"]) - best - 1 == res.info["config"].patience
@@ -79,7 +79,9 @@ def test_history_per_epoch(split):
     # the recorded validation MSE at the kept epoch is the mean squared distance of predict()
     assert res.history["val_mse"][best] == pytest.approx(
         robocal.position_errors(res.predict(test.q), test.measured_position)["mse"], rel=1e-9)
-    assert res.train_mse == res.history["train_mse"][best]
+    # train_mse: the returned network on all the training poses (fitted and held out)
+    assert res.train_mse == pytest.approx(
+        robocal.position_errors(res.predict(train.q), train.measured_position)["mse"], rel=1e-9)
     no_val = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, **FAST)
     assert np.isnan(no_val.history["val_mse"]).all()
 
@@ -103,11 +105,11 @@ def test_does_not_mutate_inputs(split):
 
 
 @pytest.mark.parametrize("inputs", ["pose", "pose_matrix", "joints", "jacobian"])
-@pytest.mark.parametrize("target", ["pose", "residual"])
-def test_every_variant_predicts_positions(split, inputs, target):
+@pytest.mark.parametrize("output", ["pose", "residual"])
+def test_every_variant_predicts_positions(split, inputs, output):
     train, test = split
     res = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, inputs=inputs,
-                       target=target, epochs=3)
+                       output=output, epochs=3)
     assert res.predict(test.q).shape == (len(test), 3)
     assert res.predict(test.q[0]).shape == (3,)
     assert res.predict(test.q[:4].reshape(2, 2, 6)).shape == (2, 2, 3)
@@ -117,7 +119,7 @@ def test_every_variant_predicts_positions(split, inputs, target):
 def test_residual_beats_pose_to_pose(split):
     """The paper's pose -> pose network cannot resolve millimetres on a metre."""
     train, test = split
-    fits = {t: calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, target=t,
+    fits = {t: calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, output=t,
                             inputs="pose", epochs=100) for t in ("pose", "residual")}
     err = {t: rms(f.predict(test.q), test.measured_position) for t, f in fits.items()}
     assert err["residual"] < 0.5 * err["pose"]
@@ -189,7 +191,7 @@ def test_too_few_samples():
         calibrate_nn(ROBOT, data.q[:9], data.measured_position[:9])
 
 
-@pytest.mark.parametrize("name, value", [("inputs", "quaternion"), ("target", "delta"),
+@pytest.mark.parametrize("name, value", [("inputs", "quaternion"), ("output", "delta"),
                                          ("activation", "swish"), ("optimizer", "newton"),
                                          ("loss", "hinge")])
 def test_unknown_option_values(split, name, value):

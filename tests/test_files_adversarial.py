@@ -320,7 +320,7 @@ TAMPER = [
     (("result", "__dataclass__"), "robocal.cli.main", r"not a robocal dataclass"),
     (("result",), KeyError, r"field result\): missing"),
     (("version",), "1", r"field version\): expected a version number"),
-    (("version",), 3, r"field version\).*newer robocal"),
+    (("version",), 99, r"field version\).*newer robocal"),
     (("summary",), [1], r"field summary\): expected a dict"),
     (("format",), "other", r"field format\).*format 'robocal.calibration_result' expected"),
 ]

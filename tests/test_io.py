@@ -267,7 +267,7 @@ def test_hybrid_cv_result_round_trip(tmp_path):
     # with a network on top (built by hand: the tiny network above is not chosen)
     from robocal.calibration import NetworkChoice
     net = robocal.calibrate(res.robot, q[:60], res.predict(q[:60]) + 0.1, method="nn", rng=0,
-                            epochs=2, hidden=(4,), target="residual")
+                            epochs=2, hidden=(4,), output="residual")
     nc = res.network_choice
     with_net = dataclasses.replace(res, network=net, network_choice=NetworkChoice(
         (4,), nc.candidates, nc.holdout_mse, True, nc.holdout))

@@ -88,9 +88,9 @@ def test_trainer_lowers_loss_and_records_validation():
     xv, yv = _problem(seed=1, n=64)
     net = N.train_network(x, y, TINY, rng=0, x_val=xv, y_val=yv)
     h = net.history
-    assert h.train_loss.shape == (TINY.epochs,) and h.val_mse.shape == (TINY.epochs,)
+    assert h.train_loss.shape == (TINY.epochs,) and h.val_mse_axis_mm2.shape == (TINY.epochs,)
     assert h.train_loss[-1] < 0.2 * h.train_loss[0]
-    assert h.val_mse[-1] < 0.2 * h.val_mse[0]
+    assert h.val_mse_axis_mm2[-1] < 0.2 * h.val_mse_axis_mm2[0]
     base = N.mse(np.broadcast_to(y.mean(0), yv.shape), yv)
     assert N.mse(net.predict(xv), yv) < 0.1 * base
 
@@ -103,7 +103,7 @@ def test_same_seed_same_numbers():
     np.testing.assert_array_equal(a.predict(x), b.predict(x))
     np.testing.assert_array_equal(a.history.train_loss, b.history.train_loss)
     assert not np.allclose(a.predict(x), c.predict(x))
-    assert np.isnan(a.history.val_mse).all()
+    assert np.isnan(a.history.val_mse_axis_mm2).all()
 
 
 def test_threads_restored_and_inputs_untouched():

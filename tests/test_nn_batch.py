@@ -30,7 +30,7 @@ def test_batched_equals_sequential_same_config():
     for i, net in enumerate(seq):
         assert _max_weight_diff(bat.member(i), net) < 1e-9
         np.testing.assert_allclose(bat.histories[i].train_loss, net.history.train_loss, rtol=1e-9)
-        np.testing.assert_allclose(bat.histories[i].val_mse, net.history.val_mse, rtol=1e-9)
+        np.testing.assert_allclose(bat.histories[i].val_mse_axis_mm2, net.history.val_mse_axis_mm2, rtol=1e-9)
     np.testing.assert_allclose(bat.predict(xv)[2], seq[2].predict(xv), atol=1e-8)
 
 
@@ -48,7 +48,7 @@ def test_members_equal_train_network_with_everything_different():
         ref = N.train_network(xs[i], ys[i], configs[i], rng=seeds[i], x_val=xs[i], y_val=ys[i])
         assert _max_weight_diff(bat.member(i), ref) < 1e-9
         assert len(bat.histories[i].train_loss) == configs[i].epochs
-        np.testing.assert_allclose(bat.histories[i].val_mse, ref.history.val_mse, rtol=1e-8)
+        np.testing.assert_allclose(bat.histories[i].val_mse_axis_mm2, ref.history.val_mse_axis_mm2, rtol=1e-8)
     preds = bat.predict(list(xs))
     assert [p.shape for p in preds] == [(len(a), 3) for a in xs]
 
@@ -68,7 +68,7 @@ def test_trainer_lowers_the_loss():
     bat = NB.train_batched(x, y, BASE.replace(epochs=30), rng=0, n_members=3, x_val=x, y_val=y)
     for h in bat.histories:
         assert h.train_loss[-1] < 0.3 * h.train_loss[0]
-        assert h.val_mse[-1] < 0.1 * h.val_mse[0]
+        assert h.val_mse_axis_mm2[-1] < 0.1 * h.val_mse_axis_mm2[0]
 
 
 def test_same_seed_same_numbers_and_seeds_differ():
@@ -112,7 +112,7 @@ def test_mixed_depths_and_activations_equal_train_network():
         assert [tuple(p.shape) for p in net.model.parameters()] == \
             [tuple(p.shape) for p in ref.model.parameters()]
         assert _max_weight_diff(net, ref) < 1e-9
-        np.testing.assert_allclose(bat.histories[i].val_mse, ref.history.val_mse, rtol=1e-8)
+        np.testing.assert_allclose(bat.histories[i].val_mse_axis_mm2, ref.history.val_mse_axis_mm2, rtol=1e-8)
         np.testing.assert_allclose(bat.predict(xv)[i], ref.predict(xv), atol=1e-8)
 
 
@@ -151,7 +151,7 @@ def _same_training(bat, seq, rtol=1e-8):
         assert (h.stop_reason, h.best_epoch, h.epochs, h.n_holdout) == \
             (g.stop_reason, g.best_epoch, g.epochs, g.n_holdout)
         assert _max_weight_diff(bat.member(i), net) < 1e-9
-        for key in ("train_loss", "train_mse", "holdout_mse", "val_mse"):
+        for key in ("train_loss", "train_mse_axis_mm2", "holdout_mse_axis_mm2", "val_mse_axis_mm2"):
             np.testing.assert_allclose(getattr(h, key), getattr(g, key), rtol=rtol)
 
 
@@ -181,12 +181,12 @@ def test_best_weights_restored_and_holdout_rows_not_fitted():
     for i, h in enumerate(bat.histories):
         assert h.stop_reason == "plateau"
         assert h.epochs == h.best_epoch + 1 + 3      # stopped `patience` epochs after the best
-        assert h.holdout_mse[h.best_epoch] == np.nanmin(h.holdout_mse)
+        assert h.holdout_mse_axis_mm2[h.best_epoch] == np.nanmin(h.holdout_mse_axis_mm2)
         # the member predicts with the best epoch's weights: over all its rows, the
         # row-weighted mean of that epoch's fitted and held-out MSE
         err = N.mse(bat.member(i).predict(x), y)
         n_h = h.n_holdout
-        expect = (h.train_mse[h.best_epoch] * (len(x) - n_h) + h.holdout_mse[h.best_epoch] * n_h) / len(x)
+        expect = (h.train_mse_axis_mm2[h.best_epoch] * (len(x) - n_h) + h.holdout_mse_axis_mm2[h.best_epoch] * n_h) / len(x)
         assert err == pytest.approx(expect, rel=1e-9)
 
 
@@ -207,7 +207,7 @@ def test_learning_rate_floor_keeps_training_alive():
     frozen = STOP.replace(decay_steps=1, decay_rate=0.1, epochs=40, patience=40, holdout=0.0)
     floor = NB.train_batched(x, y, frozen.replace(min_learning_rate=1e-3), rng=[0])
     none = NB.train_batched(x, y, frozen.replace(min_learning_rate=0.0), rng=[0])
-    a, b = floor.histories[0].train_mse, none.histories[0].train_mse
+    a, b = floor.histories[0].train_mse_axis_mm2, none.histories[0].train_mse_axis_mm2
     assert b[-1] == pytest.approx(b[5], rel=1e-6)     # rate ~0 after a few steps: nothing moves
     assert a[-1] < 0.5 * a[5]
     _same_training(floor, NB.train_sequential(x, y, frozen.replace(min_learning_rate=1e-3), rng=[0]))

@@ -118,9 +118,9 @@ def test_density_study_equals_its_trainings_one_by_one():
     mse = robocal.position_errors(net.predict(te.ideal_position), te.measured_position)["mse_axis"]
     assert study.test_mse[a, i, j] == mse
     h = net.history
-    assert study.train_mse[a, i, j] == h.train_mse[h.best_epoch]
+    assert study.train_mse[a, i, j] == h.train_mse_axis_mm2[h.best_epoch]
     assert study.epochs[a, i, j] == h.epochs and study.stop_reason[a, i, j] == h.stop_reason
-    np.testing.assert_array_equal(study.histories[a, i, j].holdout_mse, h.holdout_mse)
+    np.testing.assert_array_equal(study.histories[a, i, j].holdout_mse_axis_mm2, h.holdout_mse_axis_mm2)
 
 
 def test_density_study_is_bitwise_the_same_on_dask(executors):

@@ -31,10 +31,11 @@ def test_a_file_saved_by_robocal_0_1_loads_and_predicts_the_same(method, tmp_pat
     assert result.method == method
     np.testing.assert_allclose(result.predict(Q), expected["predict"], rtol=0, atol=1e-9)
     assert result.train_mse == pytest.approx(expected["train_mse"], rel=1e-12)
-    # saved again: version 2, stable class names only, and the same predictions
+    # saved again: today's version (2: stable class names only; 3: nominal framed), and the
+    # same predictions and nominal robot
     path = robocal.save_result(result, tmp_path / "again.json")
     doc = json.loads(path.read_text())
-    assert doc["version"] == persistence.VERSION == 2
+    assert doc["version"] == persistence.VERSION >= 3
     names = set()
 
     def walk(v):
@@ -52,6 +53,7 @@ def test_a_file_saved_by_robocal_0_1_loads_and_predicts_the_same(method, tmp_pat
         warnings.simplefilter("ignore")
         again = robocal.load_result(path)
     np.testing.assert_array_equal(again.predict(Q), result.predict(Q))
+    np.testing.assert_array_equal(again.nominal.fk(Q), result.nominal.fk(Q))
 
 
 def test_every_saved_type_resolves_to_its_class():

@@ -285,9 +285,11 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     rec = np.array(records, dtype=float).reshape(-1, 2)
     h = net.history
     # per-coordinate MSE of the network output = per-pose MSE / 3 (the offset is exact)
-    history = {"train_mse": d_out * h.train_mse, "holdout_mse": d_out * h.holdout_mse,
+    history = {"train_mse": d_out * h.train_mse_axis_mm2,
+               "holdout_mse": d_out * h.holdout_mse_axis_mm2,
                "val_mse": rec[:, 0], "seconds": rec[:, 1], "train_loss": h.train_loss}
-    net = dataclasses.replace(net, history=dataclasses.replace(h, val_mse=rec[:, 0] / d_out))
+    net = dataclasses.replace(net, history=dataclasses.replace(
+        h, val_mse_axis_mm2=rec[:, 0] / d_out))
     info = {"config": cfg, "n_inputs": x.shape[1], "n_train": len(x),
             "n_holdout": h.n_holdout, "best_epoch": h.best_epoch, "stop_reason": h.stop_reason,
             "model_informed": inputs in MODEL_INFORMED,

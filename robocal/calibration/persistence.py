@@ -85,6 +85,9 @@ VERSION = 3
 #: A stored old name is read as the new one (files of every version).
 RENAMED_FIELDS = MappingProxyType({
     "NNCalibrationResult": MappingProxyType({"target": "output"}),
+    "TrainingHistory": MappingProxyType({"val_mse": "val_mse_axis_mm2",
+                                         "train_mse": "train_mse_axis_mm2",
+                                         "holdout_mse": "holdout_mse_axis_mm2"}),
 })
 
 _READING_VERSION = contextvars.ContextVar("robocal_result_version", default=VERSION)

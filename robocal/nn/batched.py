@@ -290,7 +290,8 @@ class BatchedNetworks:
     def val_mse(self) -> np.ndarray:
         """(B,) validation MSE per coordinate (mm^2) of the weights kept (the best
         holdout epoch; NaN without validation data)."""
-        return np.array([h.val_mse[h.best_epoch] if 0 <= h.best_epoch < len(h.val_mse)
+        return np.array([h.val_mse_axis_mm2[h.best_epoch]
+                         if 0 <= h.best_epoch < len(h.val_mse_axis_mm2)
                          else np.nan for h in self.histories])
 
     @property

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -247,16 +248,23 @@ def build_mlp(n_in: int, n_out: int, config: NetworkConfig = NetworkConfig(),
 class TrainingHistory:
     """Per-epoch record of one training, arrays of shape (epochs run,).
 
+    The errors are per coordinate, as the names say (``*_mse_axis_mm2``: the mean
+    over rows *and* output coordinates of the squared difference, mm^2); for
+    positions that is a third of the per-pose MSE the calibration results report
+    (``robocal.NNCalibrationResult.history``). The names ``val_mse``,
+    ``train_mse`` and ``holdout_mse`` of earlier versions still read the same
+    arrays (deprecated).
+
     Attributes
     ----------
     train_loss : array
         Mean mini-batch loss (normalised units, ``config.loss``).
-    val_mse : array
+    val_mse_axis_mm2 : array
         MSE per coordinate (mm^2, data units) on the caller's validation set,
         recorded only (it never decides anything); NaN without one.
-    train_mse : array
+    train_mse_axis_mm2 : array
         MSE per coordinate (mm^2) on the rows the network was fitted to.
-    holdout_mse : array
+    holdout_mse_axis_mm2 : array
         MSE per coordinate (mm^2) on the held-out training rows that decide the
         stop (NaN with ``holdout=0``).
     best_epoch : int
@@ -273,9 +281,9 @@ class TrainingHistory:
     """
 
     train_loss: np.ndarray
-    val_mse: np.ndarray
-    train_mse: np.ndarray | None = None
-    holdout_mse: np.ndarray | None = None
+    val_mse_axis_mm2: np.ndarray
+    train_mse_axis_mm2: np.ndarray | None = None
+    holdout_mse_axis_mm2: np.ndarray | None = None
     best_epoch: int = -1
     stop_reason: str = "max_epochs"
     n_holdout: int = 0
@@ -290,6 +298,26 @@ class TrainingHistory:
     def epochs(self) -> int:
         """Epochs run."""
         return int(len(self.train_loss))
+
+    def _renamed(self, old: str, new: str):
+        warnings.warn(f"TrainingHistory.{old} is per coordinate and now called {new}",
+                      DeprecationWarning, stacklevel=3)
+        return getattr(self, new)
+
+    @property
+    def val_mse(self) -> np.ndarray:
+        """Deprecated name of :attr:`val_mse_axis_mm2` (per coordinate, mm^2)."""
+        return self._renamed("val_mse", "val_mse_axis_mm2")
+
+    @property
+    def train_mse(self) -> np.ndarray:
+        """Deprecated name of :attr:`train_mse_axis_mm2` (per coordinate, mm^2)."""
+        return self._renamed("train_mse", "train_mse_axis_mm2")
+
+    @property
+    def holdout_mse(self) -> np.ndarray:
+        """Deprecated name of :attr:`holdout_mse_axis_mm2` (per coordinate, mm^2)."""
+        return self._renamed("holdout_mse", "holdout_mse_axis_mm2")
 
 
 @dataclass(frozen=True, eq=False)
@@ -514,7 +542,7 @@ def train_network(x, y, config: NetworkConfig = NetworkConfig(), rng=None,
         same seed, same network.
     x_val, y_val : array_like, optional
         A validation set whose MSE (mm^2 per coordinate) is recorded after every
-        epoch in ``history.val_mse``; it never influences the training.
+        epoch in ``history.val_mse_axis_mm2``; it never influences the training.
     num_threads : int or None
         Torch threads while training (restored afterwards); ``None`` keeps torch's.
 
@@ -544,7 +572,7 @@ def train_network(x, y, config: NetworkConfig = NetworkConfig(), rng=None,
     with torch_threads(num_threads):
         net, val = fit_network(x, y, config, rng, monitor)
     if has_val:
-        net = replace(net, history=replace(net.history, val_mse=np.asarray(val, float)))
+        net = replace(net, history=replace(net.history, val_mse_axis_mm2=np.asarray(val, float)))
     return net
 
 

@@ -266,7 +266,7 @@ def train_fitness(task) -> list:
     out = []
     for e, h in zip(err, nets.histories):
         best = h.best_epoch if 0 <= h.best_epoch < h.epochs else h.epochs - 1
-        train = float(h.train_mse[best]) * y.shape[1]
+        train = float(h.train_mse_axis_mm2[best]) * y.shape[1]
         out.append({"fitness": float(e) if np.isfinite(e) else PENALTY,
                     "train_mse": train if np.isfinite(train) else PENALTY,
                     "epochs": h.epochs, "best_epoch": int(h.best_epoch),

@@ -71,8 +71,8 @@ def _train_and_score(x, y, x_test, y_test, config, seed, num_threads):
     net = N.train_network(x, y, config, rng=seed, num_threads=num_threads)
     h = net.history
     return {"test_mse": position_errors(net.predict(x_test), y_test)["mse_axis"],
-            "train_mse": float(h.train_mse[h.best_epoch]),
-            "holdout_mse": float(h.holdout_mse[h.best_epoch]),
+            "train_mse": float(h.train_mse_axis_mm2[h.best_epoch]),
+            "holdout_mse": float(h.holdout_mse_axis_mm2[h.best_epoch]),
             "epochs": int(h.epochs), "best_epoch": int(h.best_epoch),
             "stop_reason": h.stop_reason, "history": h}
 

@@ -289,3 +289,20 @@ def test_reregistering_moves_nominal_with_the_robot(fits):
                                    positions(r.nominal, Q_TEST) + shift, atol=1e-6)
         q_cmd = moved.compensate(Q_TEST)
         np.testing.assert_allclose(q_cmd, r.compensate(Q_TEST), atol=1e-6)
+
+
+def test_reregistering_frames_moves_nominal_too(fits):
+    from robocal.calibration.registration import reregister_frames
+    for method in ("lm", "hybrid", "hybrid_cv"):
+        r = fits(method, "none")
+        T = np.eye(4)
+        T[:3, 3] = [25.0, -10.0, 5.0]
+        new = (TRUE.fk(Q[:8]) @ np.r_[0.0, 0.0, 5.0, 1.0])[:, :3] + T[:3, 3]
+        moved = reregister_frames(r, Q[:8], new)
+        # robot and nominal stay in one frame: they differ by the table errors only
+        errors = r.errors if isinstance(r, robocal.CalibrationResult) else r.parametric.errors
+        np.testing.assert_allclose(positions(moved.nominal.with_errors(errors), Q_TEST),
+                                   positions(moved.robot, Q_TEST), rtol=0, atol=1e-9)
+        q_cmd = moved.compensate(Q_TEST)
+        assert np.linalg.norm(moved.predict(q_cmd) - positions(moved.nominal, Q_TEST),
+                              axis=1).max() < MISS_MM

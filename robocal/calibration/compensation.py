@@ -158,9 +158,12 @@ def compensate(model, robot: SerialRobot, q_nominal, targets=None, iterations: i
     ----------
     model : object with ``predict(q) -> (N, 3)`` mm
         A calibration result (:class:`robocal.CalibrationResult`, the "nn"
-        result, ...) or any map from joints to real flange positions.
+        result, ...; each has a ``compensate`` method that passes its own
+        ``nominal``) or any map from joints to real flange positions.
     robot : SerialRobot
-        Nominal robot, whose Jacobian drives the iteration.
+        Nominal robot in the frame of the model's positions (a result's
+        ``nominal``: the nominal table with the frames the result uses), whose
+        Jacobian drives the iteration and whose positions are the default targets.
     q_nominal : (N, n) array
         Nominal inverse-kinematics solutions of the targets, rad: the seed,
         and the source of the kept orientation and arm configuration.

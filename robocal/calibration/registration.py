@@ -111,7 +111,10 @@ def reregister_frames(result, q, measured, max_nfev: int = 100):
         shifted = apply_frames(result.network.robot, np.eye(4), shift)
         net = dataclasses.replace(result.network, robot=shifted)
         return dataclasses.replace(result, robot=apply_frames(shifted, base, np.zeros(3)),
+                                   nominal=apply_frames(result.nominal, base, shift),
                                    network=net, frame=base,
                                    info={**result.info, "registration": reg})
+    # nominal moves with robot (the result contract: the same frames, compensation's targets)
     return dataclasses.replace(result, robot=apply_frames(result.robot, base, shift),
+                               nominal=apply_frames(result.nominal, base, shift),
                                info={**result.info, "registration": reg})

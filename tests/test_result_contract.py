@@ -193,6 +193,7 @@ def test_history_has_the_same_keys_and_units(fits, method, setting):
         expected = mse(r.predict(Q_VAL), measured(Q_VAL, setting))
         rel = 1e-6 if isinstance(r, NETWORK_RESULTS) else 1e-9
         assert h["val_mse"][_returned_epoch(r)] == pytest.approx(expected, rel=rel)
+        assert r.summary()["val_mse_mm2"] == h["val_mse"][_returned_epoch(r)]
     else:
         assert np.isnan(h["val_mse"]).all()
 

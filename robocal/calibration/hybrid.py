@@ -137,6 +137,9 @@ class HybridCalibrationResult(ResultContract):
         puts ``q_nominal``); see :func:`robocal.compensate`."""
         return compensate(self, self.nominal, q_nominal, targets, **options)
 
+    def _returned_entry(self) -> int:
+        return int(self.info.get("nn", {}).get("best_epoch", -1))
+
     def _summary_extra(self) -> dict:
         return {"harmonics": int(self.info.get("harmonics", 0)),
                 "lm_train_mse_mm2": float(self.parametric.train_mse),

@@ -199,6 +199,9 @@ class NNCalibrationResult(ResultContract):
         """
         return compensate(self, self.nominal, q_nominal, targets, **options)
 
+    def _returned_entry(self) -> int:
+        return int(self.info.get("best_epoch", -1))
+
     def _summary_extra(self) -> dict:
         return {"inputs": self.inputs, "output": self.output,
                 "epochs": int(len(self.history["train_mse"])),

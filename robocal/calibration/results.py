@@ -49,10 +49,23 @@ class ResultContract:
     Mixed into the result dataclasses (declared with ``repr=False``); a result
     provides ``method``, ``robot``, ``nominal``, ``history``, ``seconds``,
     ``info``, ``train_mse`` and ``predict``.
+
+    Examples
+    --------
+    >>> from robocal import ur10, sample_joints, calibrate
+    >>> r = ur10(); q = sample_joints(r, 30, rng=0)
+    >>> res = calibrate(r, q, r.fk(q)[:, :3, 3])
+    >>> s = res.summary()
+    >>> s["method"], s["n_train"], round(s["train_mse_mm2"], 6), len(repr(res)) < 300
+    ('lm', 30, 0.0, True)
     """
 
     def _summary_extra(self) -> dict:
         return {}
+
+    def _returned_entry(self) -> int:
+        """Index of the ``history`` entry that describes the returned model (the last)."""
+        return -1
 
     def summary(self) -> dict:
         """Plain values that describe the result (no arrays).
@@ -64,7 +77,8 @@ class ResultContract:
         "fitted"), and method-specific entries.
         """
         val = self.history.get("val_mse") if isinstance(self.history, dict) else None
-        val = float(np.asarray(val, float)[-1]) if val is not None and len(val) else float("nan")
+        val = float(np.asarray(val, float)[self._returned_entry()]) \
+            if val is not None and len(val) else float("nan")
         train = float(self.train_mse)
         n = self.info.get("n_train") if isinstance(self.info, dict) else None
         out = {"method": self.method, "type": type(self).__name__, "robot": self.robot.name,
@@ -77,7 +91,11 @@ class ResultContract:
         return out
 
     def __repr__(self) -> str:
-        s = self.summary()
+        try:
+            s = self.summary()
+        except (AttributeError, KeyError, IndexError, TypeError, ValueError):
+            # a result still being built (an empty history): name what is there
+            return f"{type(self).__name__}(method={getattr(self, 'method', None)!r})"
         n = "?" if s["n_train"] is None else s["n_train"]
         return (f"{s['type']}(method={s['method']!r}, robot={s['robot']!r}, poses={n}, "
                 f"train_mse_mm2={s['train_mse_mm2']:.4g}, frames={s['frames']!r}, "
@@ -104,7 +122,7 @@ def _frames_kind(result) -> str:
     part = getattr(result, "parametric", None)
     if part is not None and isinstance(part.info, dict):
         info = {**part.info, **info}
-    if "frames" in info or info.get("frames_estimated"):
+    if "frames" in info:
         return "estimated"
     if "frames_given" in info:
         return "given"

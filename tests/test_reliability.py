@@ -22,6 +22,7 @@ Every case uses a few poses and iterations; the module runs in seconds.
 """
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -410,7 +411,7 @@ def test_a_failing_write_leaves_the_old_file(tmp_path, result, monkeypatch):
     (lambda t: t[:-3], "invalid JSON"),
     (lambda t: json.dumps({"format": "something else"}), "format .* expected"),
     (lambda t: json.dumps([1, 2, 3]), "not a robocal result file"),
-    (lambda t: t.replace('"version": 2', '"version": 99'), "newer robocal"),
+    (lambda t: re.sub(r'"version": [0-9]+', '"version": 99', t, count=1), "newer robocal"),
 ])
 def test_load_result_damaged_files(tmp_path, result, damage, match):
     good = robocal.save_result(result, tmp_path / "good.json").read_text()

@@ -29,6 +29,7 @@ from .calibration import (
     estimate_frames,
     identifiability,
     load_result,
+    mse_mm2,
     position_errors,
     save_result,
 )
@@ -59,11 +60,37 @@ from .kinematics import (
     ur10,
     xyzrpy_to_pose,
 )
-from .nn import NetworkConfig, SearchSpace, TrainedNetwork, search_networks, train_network
+from .nn import (
+    NetworkConfig,
+    SearchSpace,
+    TrainedNetwork,
+    mse_axis_mm2,
+    search_networks,
+    train_network,
+)
 
 __version__ = "0.2.0"
 
-__all__ = ['SerialRobot', 'kr6r900', 'ur10', 'load_robot', 'from_urdf', 'to_urdf', 'deg2rad', 'rad2deg', 'pose_to_xyzrpy', 'xyzrpy_to_pose', 'Dataset', 'make_dataset', 'sample_joints', 'random_errors', 'measure', 'train_test_split', 'load_ipa', 'ipa_data_available', 'Measurements', 'read_measurements', 'write_measurements', 'calibrate', 'METHODS', 'CalibrationResult', 'NNCalibrationResult', 'HybridCalibrationResult', 'MappedCalibrationResult', 'position_errors', 'accuracy_report', 'AccuracyReport', 'compensate', 'estimate_frames', 'identifiability', 'save_result', 'load_result', 'evolve', 'GAOptions', 'GAResult', 'NetworkConfig', 'train_network', 'TrainedNetwork', 'search_networks', 'SearchSpace', 'FileFormatError', 'ArgumentTypeError', 'UndeterminedWarning', 'CompensationWarning', 'calibration', 'data', 'ga', 'kinematics', 'nn', 'paper', 'parallel', 'studies']
+__all__ = [
+    # robots and poses
+    "SerialRobot", "kr6r900", "ur10", "load_robot", "from_urdf", "to_urdf", "deg2rad", "rad2deg",
+    "pose_to_xyzrpy", "xyzrpy_to_pose",
+    # data
+    "Dataset", "make_dataset", "sample_joints", "random_errors", "measure", "train_test_split",
+    "load_ipa", "ipa_data_available", "Measurements", "read_measurements", "write_measurements",
+    # calibration and its results
+    "calibrate", "METHODS", "CalibrationResult", "NNCalibrationResult", "HybridCalibrationResult",
+    "MappedCalibrationResult", "position_errors", "mse_mm2", "mse_axis_mm2", "accuracy_report",
+    "AccuracyReport", "compensate", "estimate_frames", "identifiability", "save_result",
+    "load_result",
+    # genetic algorithm and networks
+    "evolve", "GAOptions", "GAResult", "NetworkConfig", "train_network", "TrainedNetwork",
+    "search_networks", "SearchSpace",
+    # what the checks raise and warn
+    "FileFormatError", "ArgumentTypeError", "UndeterminedWarning", "CompensationWarning",
+    # one import deeper, by concept
+    "calibration", "data", "ga", "kinematics", "nn", "paper", "parallel", "studies",
+]
 
 
 _OPT_IN = ("bench", "widgets", "cli")

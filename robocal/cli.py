@@ -137,22 +137,10 @@ def _report_lines(title, stats: dict, params: list, warns: list) -> list:
 
 
 def _predict_nominal(result, robot, estimated: bool):
-    """Positions of the nominal model (in the estimated frames when ``estimated``)."""
-    from .calibration.frames import apply_frames
-    from .calibration.hybrid import HybridCalibrationResult
-    from .calibration.hybrid_cv import MappedCalibrationResult
-    from .calibration.results import CalibrationResult
-    fit = (getattr(result, "info", {}) or {}).get("frames")
-    if estimated and (isinstance(result, MappedCalibrationResult) or (
-            isinstance(result, CalibrationResult) and result.method == "geometric")):
-        robot = result.framed_nominal     # the frames of the joint fit, as its robot's
-    elif estimated and isinstance(result, CalibrationResult) and hasattr(fit, "base"):
-        robot = apply_frames(robot, fit.base, fit.tool)
-    elif estimated and isinstance(result, HybridCalibrationResult):
-        robot = result.nominal            # the framed nominal robot of its LM step
-    elif estimated and not isinstance(result, CalibrationResult):
-        robot = result.robot              # "nn": the framed robot its network corrects
-    return lambda q: robot.fk(q)[:, :3, 3]
+    """Positions of the nominal model: every result's ``nominal`` is the nominal table in
+    the frames of its measurements (the estimated ones when ``estimated``)."""
+    nominal = result.nominal if estimated else robot
+    return lambda q: nominal.fk(q)[:, :3, 3]
 
 
 def _read(path, unit, robot, name):

@@ -241,7 +241,7 @@ def test_cross_validated_methods_keep_the_result_contract(method, options):
     res = calibrate(ROBOT, q[:60], m[:60], method=method, rng=0, q_val=q[60:],
                     measured_val=m[60:], base="estimate", tool="estimate", **options)
     geo = res if method == "geometric" else res.parametric
-    framed = res.framed_nominal
+    framed = res.nominal
     for r in (res.robot, framed):                   # the joint fit's frames, not the first ones
         np.testing.assert_array_equal(r.base, geo.info["base"])
         np.testing.assert_array_equal(r.flange, geo.info["tool"])

@@ -151,7 +151,7 @@ def test_compensation_in_the_tracker_frame(method):
     res = robocal.calibrate(nominal, q, measured, method=method, **kw)
     q_new = robocal.sample_joints(nominal, 40, rng=5)
     # default targets: where the framed nominal model puts q_new, in the tracker frame
-    targets = res.framed_nominal.fk(q_new)[:, :3, 3]
+    targets = res.nominal.fk(q_new)[:, :3, 3]
     cmd = res.compensate(q_new)
     reach = np.linalg.norm(res.predict(cmd) - targets, axis=1)
     assert reach.max() < 1e-6

@@ -232,7 +232,7 @@ def _cv_result():
 
 def test_geometric_result_round_trip(tmp_path):
     """Full poses in a tracker frame: base, tool pose, ridge choice and identified parameters
-    come back bit for bit; framed_nominal uses the jointly fitted frames."""
+    come back bit for bit; nominal uses the jointly fitted frames."""
     r = robocal.ur10()
     q = robocal.sample_joints(r, 40, rng=0)
     tracker = robocal.xyzrpy_to_pose([1500.0, -300.0, 200.0, 0.05, -0.1, 1.0])
@@ -247,7 +247,7 @@ def test_geometric_result_round_trip(tmp_path):
     back = robocal.load_result(f)
     assert_same(res, back)
     np.testing.assert_array_equal(back.predict(q), res.predict(q))
-    fn = back.framed_nominal
+    fn = back.nominal
     np.testing.assert_array_equal(fn.base, back.robot.base)
     np.testing.assert_array_equal(fn.flange, back.robot.flange)
     np.testing.assert_array_equal(fn.mdh, r.mdh)

@@ -91,8 +91,8 @@ def test_trainer_lowers_loss_and_records_validation():
     assert h.train_loss.shape == (TINY.epochs,) and h.val_mse_axis_mm2.shape == (TINY.epochs,)
     assert h.train_loss[-1] < 0.2 * h.train_loss[0]
     assert h.val_mse_axis_mm2[-1] < 0.2 * h.val_mse_axis_mm2[0]
-    base = N.mse(np.broadcast_to(y.mean(0), yv.shape), yv)
-    assert N.mse(net.predict(xv), yv) < 0.1 * base
+    base = N.mse_axis_mm2(np.broadcast_to(y.mean(0), yv.shape), yv)
+    assert N.mse_axis_mm2(net.predict(xv), yv) < 0.1 * base
 
 
 def test_same_seed_same_numbers():
@@ -129,6 +129,6 @@ def test_trainer_bad_input(kwargs, name):
 
 
 def test_mse():
-    assert N.mse([[0.0, 0.0], [1.0, 1.0]], [[1.0, 1.0], [1.0, 3.0]]) == pytest.approx(1.5)
+    assert N.mse_axis_mm2([[0.0, 0.0], [1.0, 1.0]], [[1.0, 1.0], [1.0, 3.0]]) == pytest.approx(1.5)
     with pytest.raises(ValueError, match="b"):
-        N.mse([1.0, 2.0], [1.0])
+        N.mse_axis_mm2([1.0, 2.0], [1.0])

@@ -184,7 +184,7 @@ def test_best_weights_restored_and_holdout_rows_not_fitted():
         assert h.holdout_mse_axis_mm2[h.best_epoch] == np.nanmin(h.holdout_mse_axis_mm2)
         # the member predicts with the best epoch's weights: over all its rows, the
         # row-weighted mean of that epoch's fitted and held-out MSE
-        err = N.mse(bat.member(i).predict(x), y)
+        err = N.mse_axis_mm2(bat.member(i).predict(x), y)
         n_h = h.n_holdout
         expect = (h.train_mse_axis_mm2[h.best_epoch] * (len(x) - n_h) + h.holdout_mse_axis_mm2[h.best_epoch] * n_h) / len(x)
         assert err == pytest.approx(expect, rel=1e-9)

@@ -124,7 +124,7 @@ def test_robot_is_nominal_plus_the_identified_table_errors(fits, method, setting
     if isinstance(r, robocal.CalibrationResult):
         np.testing.assert_allclose(r.predict(Q_TEST), positions(r.robot, Q_TEST), rtol=0,
                                    atol=1e-12)
-    assert r.framed_nominal is r.nominal
+    assert not hasattr(r, "framed_nominal")          # one name: nominal
 
 
 # --------------------------------------------------------------------------- compensation

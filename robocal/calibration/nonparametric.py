@@ -50,7 +50,7 @@ from ..kinematics.rotations import pose_to_xyzrpy
 from ..kinematics.serial import SerialRobot, check_joints
 from ..nn.mlp import LBFGS_CONFIG, NetworkConfig, TrainedNetwork, fit_network, torch_threads
 from .compensation import compensate
-from .problem import Problem, mse
+from .problem import Problem, mse_mm2
 from .results import ResultContract
 
 log = logging.getLogger(__name__)
@@ -280,7 +280,7 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     d_out = y.shape[1]
 
     def evaluate(net):   # the caller's validation set: recorded, never used to stop
-        val = (mse(net.predict(sets[1][0]) + sets[1][1], sets[1][2]) if len(sets) > 1
+        val = (mse_mm2(net.predict(sets[1][0]) + sets[1][1], sets[1][2]) if len(sets) > 1
                else float("nan"))
         return val, time.perf_counter() - t0
 
@@ -297,7 +297,7 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     info = {"config": cfg, "n_inputs": x.shape[1], "n_train": len(x),
             "n_holdout": h.n_holdout, "best_epoch": h.best_epoch, "stop_reason": h.stop_reason,
             "model_informed": inputs in MODEL_INFORMED,
-            "train_mse": mse(net.predict(x) + offset, measured)}
+            "train_mse": mse_mm2(net.predict(x) + offset, measured)}
     log.debug("nn calibration (%s -> %s): %s, train MSE %.3g mm^2", inputs, output,
               h.stop_reason, info["train_mse"])
     return dataclasses.replace(shell, network=net, history=history,

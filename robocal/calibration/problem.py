@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, least_squares
 
-from .._validate import check_int
+from .._validate import check_array, check_int
 from ..ga import algorithm as ga
 from ..kinematics.jacobians import position_jacobian
 from ..kinematics.serial import SerialRobot, error_names, fk_tables_positions
@@ -65,13 +65,27 @@ class Fit:
     robot: SerialRobot | None = None
 
 
-def mse(predicted, measured) -> float:
-    """Mean squared position error, mm^2: mean over poses of ``|p - m|^2``.
+def mse_mm2(predicted, measured) -> float:
+    """Mean squared position error, mm^2 per pose: mean over poses of ``|p - m|^2``.
 
-    >>> mse(np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 0, 3.0]]))
+    The MSE of every calibration result (``train_mse``, ``history["val_mse"]``) is this
+    one; :func:`robocal.nn.mse_axis_mm2` is the per-coordinate mean (a third of it for
+    3-D positions), as Keras computes it.
+
+    Parameters
+    ----------
+    predicted, measured : (N, 3) arrays
+        Flange positions, mm; equal shapes (never broadcast).
+
+    >>> mse_mm2(np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 0, 3.0]]))
     5.0
     """
-    d = np.asarray(predicted, float) - np.asarray(measured, float)
+    p = check_array(predicted, "predicted", (None, 3), what="positions", unit="mm")
+    m = check_array(measured, "measured", (None, 3), what="positions", unit="mm")
+    if p.shape != m.shape:
+        raise ValueError(f"predicted, measured: expected equal shapes (N, 3) mm, got "
+                         f"{p.shape}, {m.shape}")
+    d = p - m
     return float(np.mean(np.sum(d * d, axis=-1)))
 
 

@@ -36,7 +36,7 @@ from .._validate import check_array
 from ..kinematics.serial import SerialRobot
 from .frames import _with_frames, apply_frames
 from .identification import Identifiability
-from .problem import mse
+from .problem import mse_mm2
 
 
 class UndeterminedWarning(UserWarning):
@@ -106,12 +106,6 @@ class ResultContract:
         (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""
         from .report import model_report
         return model_report(self, q, measured)
-
-    @property
-    def framed_nominal(self) -> SerialRobot:
-        """The same as :attr:`nominal` (kept for code written when ``nominal`` was the
-        unframed robot passed in)."""
-        return self.nominal
 
 
 def _frames_kind(result) -> str:
@@ -247,5 +241,5 @@ def position_errors(predicted, measured) -> dict:
     if p.size == 0:
         raise ValueError("predicted, measured: expected at least one position, got none")
     d = np.linalg.norm(p - q, axis=-1)
-    m = mse(p, q)
+    m = mse_mm2(p, q)
     return {"mse": m, "mse_axis": m / 3, "rms": float(np.sqrt(m)), "mean": float(np.mean(d))}

@@ -9,7 +9,7 @@ from .mlp import (
                   TrainedNetwork,
                   TrainingHistory,
                   build_mlp,
-                  mse,
+                  mse_axis_mm2,
                   torch_generator,
                   train_network,
 )
@@ -22,4 +22,4 @@ from .sequence import (
                   sequence_windows,
 )
 
-__all__ = ['batch_key', 'BatchedNetworks', 'build_mlp', 'commanded_directions', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse', 'NetworkConfig', 'Normalizer', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_sequential', 'TrainedNetwork', 'TrainingHistory']
+__all__ = ['batch_key', 'BatchedNetworks', 'build_mlp', 'commanded_directions', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse_axis_mm2', 'NetworkConfig', 'Normalizer', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_sequential', 'TrainedNetwork', 'TrainingHistory']

@@ -380,7 +380,7 @@ def _padded(arrays, dtype) -> torch.Tensor:
 # those still training. Training ends when every member has stopped.
 #
 # Units are those of the data (mm); losses are in normalised units, the MSEs
-# in data units squared (mm^2, per coordinate as :func:`robocal.nn.mse`).
+# in data units squared (mm^2, per coordinate as :func:`robocal.nn.mse_axis_mm2`).
 #
 # The model itself (parameter layout, forward pass, :class:`BatchedNetworks`)
 # is in :mod:`robocal.nn.batched`; this module trains it.

@@ -366,14 +366,14 @@ class TrainedNetwork:
         return self.y_normalizer.inverse(out)
 
 
-def mse(a, b) -> float:
+def mse_axis_mm2(a, b) -> float:
     """Mean squared error over all elements (per coordinate, as Keras), mm^2.
 
-    For ``d``-dimensional points the mean squared distance is ``d * mse``.
+    For ``d``-dimensional points the mean squared distance is ``d * mse_axis_mm2``.
 
     Examples
     --------
-    >>> mse([[0.0, 0.0]], [[1.0, 3.0]])
+    >>> mse_axis_mm2([[0.0, 0.0]], [[1.0, 3.0]])
     5.0
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -596,7 +596,7 @@ def train_network(x, y, config: NetworkConfig = NetworkConfig(), rng=None,
         if x_val.shape[0] != y_val.shape[0]:
             raise ValueError(f"y_val: expected {x_val.shape[0]} rows like x_val, "
                              f"got {y_val.shape[0]}")
-    monitor = (lambda net: mse(net.predict(x_val), y_val)) if has_val else None
+    monitor = (lambda net: mse_axis_mm2(net.predict(x_val), y_val)) if has_val else None
     with torch_threads(num_threads):
         net, val = fit_network(x, y, config, rng, monitor)
     if has_val:

@@ -182,7 +182,10 @@ def test_known_frames_as_arrays(tracker_data):
     np.testing.assert_allclose(res.robot.base, base @ r.base)
     np.testing.assert_allclose(res.robot.flange, r.flange @ tool)
     np.testing.assert_array_equal(res.info["frames_given"]["tool"], tool)
-    assert res.nominal is r
+    # nominal: the nominal table in the given frames (what compensation aims at)
+    np.testing.assert_array_equal(res.nominal.mdh, r.mdh)
+    np.testing.assert_allclose(res.nominal.base, base @ r.base)
+    np.testing.assert_allclose(res.nominal.flange, r.flange @ tool)
     # base only: the tool defaults to identity, the 120 mm probe is then missing
     with pytest.warns(UserWarning, match="lie 120 mm RMS"):     # the frame trap again
         only = robocal.calibrate(r, d.q, m, base=base)

@@ -81,7 +81,8 @@ def test_result_exports_its_calibrated_framed_robot(tmp_path):
     q = joints(res.robot, 40, seed=3)
     T = rtb_fk(text, tmp_path, q)
     np.testing.assert_allclose(T[:, :3, 3], res.predict(q), rtol=0, atol=REL * reach(res.robot, q))
-    assert np.abs(T[:, :3, 3] - res.nominal.fk(q)[:, :3, 3]).max() > 100   # not the nominal
+    # the calibrated table, not the nominal one (same frames: they differ by the table errors)
+    assert np.abs(T[:, :3, 3] - res.nominal.fk(q)[:, :3, 3]).max() > 1.0
 
 
 @pytest.mark.parametrize("which", ["kr6r900", "ur10", "calibrated"])

@@ -53,15 +53,14 @@ def page_text() -> str:
     for name, title in MODULES:
         module = importlib.import_module(name)
         names = [n for n in module.__all__ if not inspect.ismodule(getattr(module, n))]
-        names = [n for n in names if id(getattr(module, n)) not in seen or
-                 not (inspect.isclass(getattr(module, n)) or inspect.isfunction(getattr(module, n)))]
+        names = [n for n in names if _key(getattr(module, n), name) not in seen]
         if not names:
             continue
         out += [f"## `{name}`: {title}", "", "```{eval-rst}", f".. currentmodule:: {name}", ""]
         for n in sorted(names, key=str.lower):
             obj = getattr(module, n)
+            seen.add(_key(obj, name))
             if inspect.isclass(obj) or inspect.isfunction(obj):
-                seen.add(id(obj))
                 kind = "autoclass" if inspect.isclass(obj) else "autofunction"
                 out += [f".. {kind}:: {n}"] + (["   :members:"] if inspect.isclass(obj) else [])
                 out += ["", f"   Defined in ``{_where(obj)}``.", ""]
@@ -73,6 +72,14 @@ def page_text() -> str:
     paper = ["## `robocal.paper`", "", "```{eval-rst}", ".. automodule:: robocal.paper",
              "   :members:", "   :no-value:", "```", ""]
     return "\n".join(out + paper)
+
+
+def _key(obj, package: str):
+    """What identifies a documented object: the object for classes and functions, the
+    (module, name) that defines it for constants (equal numbers are not one constant)."""
+    if inspect.isclass(obj) or inspect.isfunction(obj):
+        return id(obj)
+    return _defining(obj, package)
 
 
 def _defining(obj, package: str) -> tuple[str, str]:

@@ -54,6 +54,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .. import paper
 from .._validate import check_array, check_choice, check_float, check_int, check_rng
 from .operators import (
     CROSSOVERS,
@@ -373,12 +374,13 @@ def _record(hist, fit, step, seconds, monitor, pop):
 #: ``n_best`` (truncation selection of the best half), ``sigma`` (a fixed Gaussian
 #: mutation step in gene units, 1 % of the initialisation width), ``mut_prob``
 #: (every gene mutates) and ``cx_indpb`` (uniform crossover of consecutive pairs).
-PAPER_GA_DEFAULTS = MappingProxyType({"population": 30, "init_range": (1e-8, 1e-2), "n_best": 15,
+PAPER_GA_DEFAULTS = MappingProxyType({"population": paper.GA_POPULATION,
+                                      "init_range": paper.GA_INIT_RANGE, "n_best": 15,
                                       "sigma": 1e-4, "mut_prob": 1.0, "cx_indpb": 0.5})
 
 
-def evolve_paper(evaluate, genes, rng=None, generations=1000, population=30,
-                 init_range=(1e-8, 1e-2), n_best=None, sigma=1e-4, mut_prob=1.0,
+def evolve_paper(evaluate, genes, rng=None, generations=1000, population=paper.GA_POPULATION,
+                 init_range=paper.GA_INIT_RANGE, n_best=None, sigma=1e-4, mut_prob=1.0,
                  cx_indpb=0.5, target=None, max_seconds=None, monitor=None,
                  monitor_every=1, monitor_target=None) -> GAResult:
     """Minimise ``evaluate`` with the paper's GA, read literally (module docstring).

@@ -25,10 +25,10 @@ def main():
     probe = [10.0, -5.0, 60.0]
     q = robocal.sample_joints(robot, 60, rng=2).round(6)
     noise = np.random.default_rng(3).normal(0.0, 0.02, (60, 3))
-    measured = robocal.probe_positions(true.fk(q), tracker, probe) + noise
+    measured = robocal.calibration.probe_positions(true.fk(q), tracker, probe) + noise
     robocal.write_measurements(HERE / "kr6_tracker.csv", q, measured.round(4), "deg")
     q_t = robocal.sample_joints(robot, 5, rng=4).round(6)
-    targets = robocal.probe_positions(robot.fk(q_t), tracker, probe)
+    targets = robocal.calibration.probe_positions(robot.fk(q_t), tracker, probe)
     robocal.write_measurements(HERE / "kr6_targets.csv", q_t, targets.round(4), "deg")
 
 

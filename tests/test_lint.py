@@ -18,7 +18,7 @@ def _ruff():
 @pytest.mark.skipif(_ruff() is None and not os.environ.get("CI"),
                     reason="ruff is not installed (requirements.txt pins it)")
 def test_ruff_is_clean():
-    proc = subprocess.run([_ruff(), "check", "--no-cache", "robocal", "tests", "benchmarks", "book/_support",
+    proc = subprocess.run([_ruff(), "check", "--no-cache", "robocal", "tests", "benchmarks", "book/_support", "examples",
                            "tools", "dev.py"], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 

@@ -145,11 +145,13 @@ def test_through_its_public_name(split):
     assert res.info["config"].epochs == 2
 
 
-@pytest.mark.skipif("nn" not in robocal.METHODS, reason="registry entry pending")
-def test_calibrate_dispatch(split):
+def test_calibrate_dispatches_to_fit_nn(split):
+    """calibrate(method="nn") is fit_nn on the checked problem: the same network."""
     train, test = split
     a = robocal.calibrate(ROBOT, train.q, train.measured_position, method="nn", rng=0, **FAST)
-    b = calibrate_nn(ROBOT, train.q, train.measured_position, rng=0, **FAST)
+    problem = robocal.calibration.make_problem(ROBOT, train.q, train.measured_position)
+    b = robocal.calibration.fit_nn(problem, 0, **FAST)
+    assert robocal.METHODS["nn"] is robocal.calibration.fit_nn
     np.testing.assert_array_equal(a.predict(test.q), b.predict(test.q))
 
 

@@ -4,6 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+import robocal
 from robocal import METHODS as CALIBRATION_METHODS
 from robocal import (
     CalibrationResult,
@@ -261,3 +262,22 @@ def test_cross_validated_methods_keep_the_result_contract(method, options):
     cmd = res.compensate(q[60:])
     np.testing.assert_allclose(res.predict(cmd), framed.fk(q[60:])[:, :3, 3], atol=1e-6)
     assert repr(res).startswith(type(res).__name__ + f"(method={method!r}")
+
+
+def test_position_errors_take_batches_of_positions():
+    """(..., 3) as documented: a (2, 5, 3) batch is the same as its (10, 3) rows."""
+    rng = np.random.default_rng(0)
+    p, m = rng.normal(size=(2, 5, 3)), rng.normal(size=(2, 5, 3))
+    assert robocal.position_errors(p, m) == robocal.position_errors(p.reshape(-1, 3),
+                                                                    m.reshape(-1, 3))
+    assert robocal.mse_mm2(p, m) == pytest.approx(robocal.position_errors(p, m)["mse"])
+
+
+def test_internal_mse_of_a_diverged_network_is_nan_not_an_error():
+    """The per-epoch monitors use the unchecked MSE: NaN predictions give NaN; the public
+    mse_mm2 refuses them, naming the argument."""
+    from robocal.calibration.problem import _mse_mm2
+    bad = np.full((4, 3), np.nan)
+    assert np.isnan(_mse_mm2(bad, np.zeros((4, 3))))
+    with pytest.raises(ValueError, match="^predicted: NaN/inf"):
+        robocal.mse_mm2(bad, np.zeros((4, 3)))

@@ -30,7 +30,7 @@ from .compensation import compensate
 from .frames import apply_frames, check_registration, check_registration_fit, kabsch
 from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .nonparametric import NNCalibrationResult, fit_nn
-from .problem import Problem, fit_lm, mse_mm2
+from .problem import Problem, _mse_mm2, fit_lm
 from .results import ResultContract
 
 #: Network of the hybrid method unless ``config`` or config fields are given:
@@ -218,7 +218,7 @@ def fit_hybrid(problem: Problem, rng=None, inputs="joints", config=None, num_thr
     result = HybridCalibrationResult("hybrid", parametric.robot, problem.robot, parametric, net,
                                      jmap, np.eye(4), history, time.perf_counter() - t0, info)
     return dataclasses.replace(result, info={
-        **info, "train_mse": mse_mm2(result.predict(problem.q), problem.measured)})
+        **info, "train_mse": _mse_mm2(result.predict(problem.q), problem.measured)})
 
 
 def reregister_base(result, q, measured):

@@ -45,12 +45,13 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .. import paper
 from ..kinematics.jacobians import joint_jacobian, position_jacobian
 from ..kinematics.rotations import pose_to_xyzrpy
 from ..kinematics.serial import SerialRobot, check_joints
 from ..nn.mlp import LBFGS_CONFIG, NetworkConfig, TrainedNetwork, fit_network, torch_threads
 from .compensation import compensate
-from .problem import Problem, mse_mm2
+from .problem import Problem, _mse_mm2
 from .results import ResultContract
 
 log = logging.getLogger(__name__)
@@ -280,7 +281,7 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     d_out = y.shape[1]
 
     def evaluate(net):   # the caller's validation set: recorded, never used to stop
-        val = (mse_mm2(net.predict(sets[1][0]) + sets[1][1], sets[1][2]) if len(sets) > 1
+        val = (_mse_mm2(net.predict(sets[1][0]) + sets[1][1], sets[1][2]) if len(sets) > 1
                else float("nan"))
         return val, time.perf_counter() - t0
 
@@ -297,7 +298,7 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
     info = {"config": cfg, "n_inputs": x.shape[1], "n_train": len(x),
             "n_holdout": h.n_holdout, "best_epoch": h.best_epoch, "stop_reason": h.stop_reason,
             "model_informed": inputs in MODEL_INFORMED,
-            "train_mse": mse_mm2(net.predict(x) + offset, measured)}
+            "train_mse": _mse_mm2(net.predict(x) + offset, measured)}
     log.debug("nn calibration (%s -> %s): %s, train MSE %.3g mm^2", inputs, output,
               h.stop_reason, info["train_mse"])
     return dataclasses.replace(shell, network=net, history=history,
@@ -306,7 +307,7 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
 
 
 
-def paper_split(data, n_train: int = 315, n_test: int = 51, rng=None):
+def paper_split(data, n_train: int = paper.SPLIT[0], n_test: int = paper.SPLIT[1], rng=None):
     """The paper's split of a :class:`robocal.Dataset`: (train, test), disjoint, random.
 
     Raises ``ValueError`` naming ``data`` when it holds fewer than

@@ -74,18 +74,24 @@ def mse_mm2(predicted, measured) -> float:
 
     Parameters
     ----------
-    predicted, measured : (N, 3) arrays
+    predicted, measured : (..., 3) arrays
         Flange positions, mm; equal shapes (never broadcast).
 
     >>> mse_mm2(np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 0, 3.0]]))
     5.0
     """
-    p = check_array(predicted, "predicted", (None, 3), what="positions", unit="mm")
-    m = check_array(measured, "measured", (None, 3), what="positions", unit="mm")
+    p = check_array(predicted, "predicted", (..., 3), what="positions", unit="mm")
+    m = check_array(measured, "measured", (..., 3), what="positions", unit="mm")
     if p.shape != m.shape:
-        raise ValueError(f"predicted, measured: expected equal shapes (N, 3) mm, got "
+        raise ValueError(f"predicted, measured: expected equal shapes (..., 3) mm, got "
                          f"{p.shape}, {m.shape}")
-    d = p - m
+    return _mse_mm2(p, m)
+
+
+def _mse_mm2(predicted, measured) -> float:
+    """:func:`mse_mm2` without the checks, for arrays the caller has checked or built
+    (a diverged network's NaN predictions give NaN, not an error)."""
+    d = np.asarray(predicted, float) - np.asarray(measured, float)
     return float(np.mean(np.sum(d * d, axis=-1)))
 
 

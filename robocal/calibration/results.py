@@ -36,7 +36,7 @@ from .._validate import check_array
 from ..kinematics.serial import SerialRobot
 from .frames import _with_frames, apply_frames
 from .identification import Identifiability
-from .problem import mse_mm2
+from .problem import _mse_mm2
 
 
 class UndeterminedWarning(UserWarning):
@@ -241,5 +241,5 @@ def position_errors(predicted, measured) -> dict:
     if p.size == 0:
         raise ValueError("predicted, measured: expected at least one position, got none")
     d = np.linalg.norm(p - q, axis=-1)
-    m = mse_mm2(p, q)
+    m = _mse_mm2(p, q)
     return {"mse": m, "mse_axis": m / 3, "rms": float(np.sqrt(m)), "mean": float(np.mean(d))}

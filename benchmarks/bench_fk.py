@@ -7,9 +7,9 @@ poses/s for the batched form.  Against the peer packages (roboticstoolbox, pytor
 ``bench_peers_fk.py``.  Run: ``python benchmarks/bench_fk.py``.
 """
 import numpy as np
+from benchlib import best_rate
 
 from robocal import kr6r900, random_errors, sample_joints
-from robocal.bench import best_rate
 from robocal.kinematics import fk_tables, fk_tables_positions, joint_angles, mdh_transform
 
 

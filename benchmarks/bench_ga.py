@@ -3,7 +3,7 @@
 For 10, 100 and 1000 training poses (tracker noise 0.018 mm) the GA
 (population 30) and ``scipy.optimize.differential_evolution`` run on the
 same objective; each generation the best individual is scored on 1000
-noise-free test poses (the data of :func:`robocal.bench.peers.race_problem`).
+noise-free test poses (the data of :func:`peers.race_problem`).
 "Table 1 accuracy" is the paper's after-calibration MSE read as mm^2 per axis
 (5.06e-4, 2.04e-4, 1.34e-4), i.e. a test ``mse_axis`` at or below it.  Prints
 seconds and the speed-up against the paper's minutes (366, 134, 490).
@@ -12,8 +12,9 @@ Run: ``python benchmarks/bench_ga.py [max_seconds]``.
 """
 import sys
 
+from peers import PAPER_TABLE1, race_from, race_problem, race_target
+
 from robocal import calibrate
-from robocal.bench.peers import PAPER_TABLE1, race_from, race_problem, race_target
 
 PAPER_MINUTES = {10: 366, 100: 134, 1000: 490}
 

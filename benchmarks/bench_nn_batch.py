@@ -5,7 +5,7 @@ poses (ideal -> measured flange positions of the KR6 R900), 30 members with
 different seeds, for the paper's two hidden layers of 50 and for a smaller
 (16, 16). Prints both wall times, their ratio (goal >= 10) and the largest
 weight difference between the two (same seeds -> same networks), all measured
-in this one run by :func:`robocal.bench.training_speedup`, with one torch
+in this one run by :func:`benchlib.training_speedup`, with one torch
 thread. The two are timed in alternation and the best of ``--repeats`` runs of
 each is kept, which makes the ratio robust against other load on a shared
 machine (the load average is printed too):
@@ -19,7 +19,7 @@ float32, and bounded by overhead / arithmetic per step for large ones.
 import argparse
 import os
 
-from robocal.bench import training_speedup
+from benchlib import training_speedup
 
 
 def main():

@@ -16,10 +16,10 @@ Run: ``.venv/bin/python benchmarks/bench_peers_fk.py [--poses 200000] [--rounds 
 import argparse
 import os
 
+import benchlib as bench
 import numpy as np
 
 import robocal
-from robocal import bench
 
 
 def main():

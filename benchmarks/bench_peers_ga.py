@@ -16,9 +16,8 @@ Run: ``.venv/bin/python benchmarks/bench_peers_ga.py [--max-seconds 20] [--round
 import argparse
 import os
 
+import benchlib as bench
 import numpy as np
-
-from robocal import bench
 
 
 def _fmt(values):

@@ -6,13 +6,11 @@ Units everywhere: millimetres and radians; an MSE is in mm^2 per pose.
 
 The names a user needs are here (``robocal.__all__``); the rest is one import
 deeper, by concept: :mod:`robocal.kinematics`, :mod:`robocal.data`,
-:mod:`robocal.ga`, :mod:`robocal.nn`, :mod:`robocal.calibration`,
-:mod:`robocal.studies`, with the paper's numbers in :mod:`robocal.paper` and
-seeded tasks on executors in :mod:`robocal.parallel`. :mod:`robocal.bench`
-(peer benchmarks) and :mod:`robocal.widgets` (notebook widgets) are opt-in:
-``import robocal`` loads neither.
+:mod:`robocal.ga`, :mod:`robocal.nn`, :mod:`robocal.calibration`, with the
+paper's numbers in :mod:`robocal.paper` and seeded tasks on executors in
+:mod:`robocal.parallel`. The command line (:mod:`robocal.cli`) loads on first use.
 """
-from . import calibration, data, ga, kinematics, nn, paper, parallel, studies
+from . import calibration, data, ga, kinematics, nn, paper, parallel
 from ._validate import ArgumentTypeError
 from .calibration import (
     METHODS,
@@ -89,15 +87,15 @@ __all__ = [
     # what the checks raise and warn
     "FileFormatError", "ArgumentTypeError", "UndeterminedWarning", "CompensationWarning",
     # one import deeper, by concept
-    "calibration", "data", "ga", "kinematics", "nn", "paper", "parallel", "studies",
+    "calibration", "data", "ga", "kinematics", "nn", "paper", "parallel",
 ]
 
 
-_OPT_IN = ("bench", "widgets", "cli")
+_OPT_IN = ("cli",)
 
 
 def __getattr__(name):
-    """Load the opt-in modules (``robocal.bench``, ``robocal.widgets``, ``robocal.cli``) on first use."""
+    """Load the command line module (``robocal.cli``) on first use."""
     if name in _OPT_IN:
         import importlib
         return importlib.import_module(f"{__name__}.{name}")

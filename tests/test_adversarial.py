@@ -22,8 +22,12 @@ import inspect
 import types
 import warnings
 
+import benchlib
 import numpy as np
+import peers
 import pytest
+from _support import density, real_data
+from _support import widgets as support_widgets
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -162,8 +166,8 @@ CASES = {
                ("rng", lambda: robocal.evolve(lambda p: p.sum(1), [0], [1], rng="abc"))],
     "evolve_paper": [("generations", lambda: robocal.ga.evolve_paper(lambda p: p.sum(1), 2,
                                                                   generations=-3))],
-    "figure_png": [("fig", lambda: robocal.widgets.figure_png("not a figure"))],
-    "figure_widget": [("draw", lambda: robocal.widgets.figure_widget("not callable"))],
+    "figure_png": [("fig", lambda: support_widgets.figure_png("not a figure"))],
+    "figure_widget": [("draw", lambda: support_widgets.figure_widget("not callable"))],
     "fit_de": [("maxiter", lambda: robocal.calibration.fit_de(_problem(), maxiter=0))],
     "fit_ga": [("population", lambda: robocal.calibration.fit_ga(_problem(), population=1))],
     "fit_lm": [("max_nfev", lambda: robocal.calibration.fit_lm(_problem(), max_nfev=0))],
@@ -177,7 +181,7 @@ CASES = {
     "fit_nn": [("epochs", lambda: robocal.calibration.fit_nn(_problem(), epochs=-1))],
     "fit_sequence": [("windows", lambda: robocal.nn.fit_sequence(np.full((10, 3, 2), np.nan),
                                                               np.zeros((10, 3))))],
-    "fk_rates": [("repeat", lambda: robocal.bench.fk_rates(ROBOT, Q, repeat=0))],
+    "fk_rates": [("repeat", lambda: benchlib.fk_rates(ROBOT, Q, repeat=0))],
     "fk_tables": [("tables", lambda: robocal.kinematics.fk_tables(ROBOT, np.full((1, 6, 4), np.nan), Q))],
     "fk_tables_positions": [("q", lambda: robocal.kinematics.fk_tables_positions(ROBOT, ROBOT.mdh[None],
                                                                       NAN_Q))],
@@ -217,29 +221,29 @@ CASES = {
     "sweep": [("rng", lambda: robocal.parallel.sweep(print, [1], rng="abc"))],
     "task_seeds": [("rng", lambda: robocal.parallel.task_seeds(1.5, 3)),
                    ("shape", lambda: robocal.parallel.task_seeds(0, -3))],
-    "density_study": [("train_sets", lambda: robocal.studies.density_study([], [], [], sizes=[1],
+    "density_study": [("train_sets", lambda: density.density_study([], [], [], sizes=[1],
                                                                    rng=0))],
     # studies on measured data (chapter 7b)
-    "pose_density_study": [("sizes", lambda: robocal.studies.pose_density_study(
+    "pose_density_study": [("sizes", lambda: real_data.pose_density_study(
                                ROBOT, Q, POS, sizes=[-5], test=np.arange(20, 30))),
-                           ("seeds[0]", lambda: robocal.studies.pose_density_study(
+                           ("seeds[0]", lambda: real_data.pose_density_study(
                                ROBOT, Q, POS, sizes=[10], test=np.arange(20, 30), seeds="a"))],
-    "blocked_splits": [("labels", lambda: robocal.studies.blocked_splits([np.nan, 1.0])),
-                       ("labels", lambda: robocal.studies.blocked_splits([1, 1, 1]))],
-    "random_splits": [("folds", lambda: robocal.studies.random_splits(np.arange(10), folds="3")),
-                      ("rng", lambda: robocal.studies.random_splits(np.arange(10), rng="abc"))],
-    "inner_splits": [("folds", lambda: robocal.studies.inner_splits(np.arange(10), folds=1))],
-    "plateau_sessions": [("values", lambda: robocal.studies.plateau_sessions([1.0, np.nan, 2.0])),
-                         ("min_fraction", lambda: robocal.studies.plateau_sessions(np.ones(10),
+    "blocked_splits": [("labels", lambda: real_data.blocked_splits([np.nan, 1.0])),
+                       ("labels", lambda: real_data.blocked_splits([1, 1, 1]))],
+    "random_splits": [("folds", lambda: real_data.random_splits(np.arange(10), folds="3")),
+                      ("rng", lambda: real_data.random_splits(np.arange(10), rng="abc"))],
+    "inner_splits": [("folds", lambda: real_data.inner_splits(np.arange(10), folds=1))],
+    "plateau_sessions": [("values", lambda: real_data.plateau_sessions([1.0, np.nan, 2.0])),
+                         ("min_fraction", lambda: real_data.plateau_sessions(np.ones(10),
                                                                            min_fraction=2))],
-    "harmonics_ladder": [("limit", lambda: robocal.studies.harmonics_ladder([2, 4], limit=-3))],
-    "harmonics_curve": [("ridge", lambda: robocal.studies.harmonics_curve(
-                            ROBOT, Q, POS, robocal.studies.random_splits(np.arange(30), rng=0),
+    "harmonics_ladder": [("limit", lambda: real_data.harmonics_ladder([2, 4], limit=-3))],
+    "harmonics_curve": [("ridge", lambda: real_data.harmonics_curve(
+                            ROBOT, Q, POS, real_data.random_splits(np.arange(30), rng=0),
                             ridge=-1))],
-    "choose_split_harmonics": [("factor", lambda: robocal.studies.choose_split_harmonics(
-                                   ROBOT, Q, POS, robocal.studies.random_splits(np.arange(30), rng=0),
+    "choose_split_harmonics": [("factor", lambda: real_data.choose_split_harmonics(
+                                   ROBOT, Q, POS, real_data.random_splits(np.arange(30), rng=0),
                                    factor=0.5))],
-    "validation_study": [("q", lambda: robocal.studies.validation_study(
+    "validation_study": [("q", lambda: real_data.validation_study(
                              ROBOT, NAN_Q, POS, {"a": (np.arange(20), np.arange(20, 30))}))],
     "load_result": [("x.json", lambda: _write("x.json", "[]") and robocal.load_result("x.json"))],
     "load_robot": [("spec", lambda: robocal.load_robot(3.5))],
@@ -265,7 +269,7 @@ CASES = {
     "nn_features": [("inputs", lambda: robocal.calibration.nn_features(ROBOT, Q, inputs="elbows"))],
     "observability": [("criterion", lambda: robocal.calibration.observability(ROBOT, Q, criterion="Z"))],
     "one_fifth_rule": [("success_rate", lambda: robocal.ga.one_fifth_rule(0.1, np.nan))],
-    "optimiser_race": [("n_poses", lambda: robocal.bench.peers.optimiser_race(-5))],
+    "optimiser_race": [("n_poses", lambda: peers.optimiser_race(-5))],
     "paper_split": [("n_train", lambda: robocal.calibration.paper_split(
         robocal.make_dataset(ROBOT, TRUE, 20, rng=0), n_train=-1))],
     "pose_to_xyzrpy": [("T", lambda: robocal.pose_to_xyzrpy(np.full((4, 4), np.nan)))],
@@ -325,7 +329,7 @@ CASES = {
                                                                 [[TEXT]] * 5, n_members=1))],
     "train_test_split": [("n_train", lambda: robocal.train_test_split(
         robocal.make_dataset(ROBOT, TRUE, 10, rng=0), -3))],
-    "training_speedup": [("members", lambda: robocal.bench.training_speedup(members=0))],
+    "training_speedup": [("members", lambda: benchlib.training_speedup(members=0))],
     "unflatten_errors": [("flat", lambda: robocal.kinematics.unflatten_errors(np.zeros(23)))],
     "within_limits": [("q", lambda: robocal.kinematics.within_limits(ROBOT, NAN_Q))],
     "write_measurements": [("q", lambda: robocal.write_measurements("never.csv", NAN_Q, POS,
@@ -368,8 +372,9 @@ EXEMPT = {
 #: Every module whose ``__all__`` is public API: the package, its subpackages and
 #: the opt-in modules.
 PUBLIC_MODULES = ("robocal", "robocal.kinematics", "robocal.data", "robocal.ga", "robocal.nn",
-                  "robocal.calibration", "robocal.studies", "robocal.parallel", "robocal.bench",
-                  "robocal.widgets")
+                  "robocal.calibration", "robocal.parallel",
+                  # the book's studies and widgets (book/_support) and the benchmarks' library
+                  "_support.density", "_support.real_data", "_support.widgets", "benchlib")
 
 
 def _public_callables(extra=()):

@@ -21,8 +21,7 @@ def test_every_public_name_is_documented():
     documented |= set(re.findall(r"Exported as ``robocal(?:\.\w+)*\.(\w+)``", text))
     public = set()
     for name in ("robocal", "robocal.kinematics", "robocal.data", "robocal.ga", "robocal.nn",
-                 "robocal.calibration", "robocal.studies", "robocal.parallel", "robocal.widgets",
-                 "robocal.bench"):
+                 "robocal.calibration", "robocal.parallel"):
         module = importlib.import_module(name)
         public |= {n for n in module.__all__ if not inspect.ismodule(getattr(module, n))}
     assert len(public) > 150

@@ -1,11 +1,11 @@
-"""robocal.bench: peers compute the same robot, the race and rates are sane (no timing asserts)."""
+"""benchmarks/benchlib.py: peers compute the same robot, the race and rates are sane (no timing asserts)."""
 import random
 
+import benchlib as bench
 import numpy as np
 import pytest
 
 import robocal
-from robocal import bench
 
 
 @pytest.fixture(scope="module")
@@ -166,10 +166,10 @@ def test_training_speedup_tiny():
 
 
 def test_missing_peer_is_left_out_with_a_warning(robot, q, monkeypatch, caplog):
-    from robocal.bench import peers as bench_peers
+    import peers as bench_peers
     monkeypatch.setattr(bench_peers, "peer_available", lambda name: name not in ("cma", "deap",
                                                                                   "roboticstoolbox"))
-    with caplog.at_level("WARNING", logger="robocal.bench.peers"):
+    with caplog.at_level("WARNING", logger="peers"):
         race = bench.optimiser_race(10, max_seconds=0.1, rng=0)
         rates = bench.fk_rates(robot, q[:20], repeat=1, check=False)
     assert list(race) == ["ga", "de"]
@@ -177,3 +177,11 @@ def test_missing_peer_is_left_out_with_a_warning(robot, q, monkeypatch, caplog):
     assert "requirements-bench.txt" in caplog.text and "cma" in caplog.text
     with pytest.raises(ImportError, match="requirements-bench.txt"):
         bench.fit_cma(bench.race_problem(10))
+
+
+@pytest.mark.parametrize("module", ["benchlib", "peers"])
+def test_benchmark_library_doctests(module):
+    import doctest
+    import importlib
+    result = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0

@@ -14,12 +14,12 @@ typeset by MathJax.
 
 Readability (checked at a 1280 x 900 viewport, a common laptop window): every
 picture's (the theme's icons under _static aside) smallest text, as displayed, is at least ``MIN_TEXT_PX`` pixels
-(each PNG records its smallest font size and dpi, see robocal.widgets; the
+(each PNG records its smallest font size and dpi, see book/_support/widgets.py; the
 displayed size is pt x dpi / 72 x rendered width / PNG width; a picture without
 that record fails); no display equation is cut off (it fits, or it scrolls);
 no code cell's source needs sideways scrolling.
 
-Figure widgets (robocal.widgets.figure_widget) must switch pictures without a kernel:
+Figure widgets (_support.widgets.figure_widget) must switch pictures without a kernel:
 on every page that has them, each control of each widget is moved from the
 saved state (a slider one step by keyboard, a dropdown to its next option) and
 the picture shown must change; the control is then moved back.
@@ -417,7 +417,7 @@ def test_every_page_clean_offline(book_html, base_url, browser):
     lines = [f"{rel}:\n    " + "\n    ".join(p) for rel, p in report.items()]
     assert not report, "problems in the built book:\n" + "\n".join(lines)
     assert math_pages, "no page had math typeset by MathJax"
-    assert figure_widgets, "no figure widget (robocal.widgets.figure_widget) found to move"
+    assert figure_widgets, "no figure widget (_support.widgets.figure_widget) found to move"
     print(f"\nchecked {len(pages)} pages; math on {math_pages}; widgets on {widget_pages}; "
           f"{figure_widgets} figure widgets moved")
 

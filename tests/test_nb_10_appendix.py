@@ -8,11 +8,10 @@ import ast
 import math
 import re
 
+import benchlib as bench
 import nbformat
 import pytest
 from nbtools import BOOK, ROOT, run_notebook
-
-import robocal.bench as bench
 
 PAGE = BOOK / "10_appendix.ipynb"
 NODE_ID = re.compile(r"\b(tests/[\w/]+\.py)((?:::\w+)+)")

@@ -167,7 +167,7 @@ def test_support_imports_no_plotting():
     # presentation helpers for tables and glue: neither matplotlib nor robocal's bench
     import subprocess
     code = ("import sys; sys.path.insert(0, 'book'); import _support; "
-            "print(sorted(m for m in ('matplotlib.pyplot', 'robocal.bench', 'ipywidgets') if m in sys.modules))")
+            "print(sorted(m for m in ('matplotlib.pyplot', 'benchlib', 'ipywidgets') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=BOOK.parent, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"

@@ -7,6 +7,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 import numpy as np
 import pytest
 import torch
+from _support import density
 
 import robocal
 from robocal import nn as N
@@ -104,7 +105,7 @@ def _density(executor=None):
     sets = [robocal.data.make_train_test(robot, true, 30, 15, rng=s) for s in (1, 2)]
     configs = [robocal.nn.mlp.LBFGS_CONFIG.replace(hidden=(4,), epochs=6, patience=2),
                robocal.nn.mlp.LBFGS_CONFIG.replace(hidden=(3, 3), activation="relu", epochs=6, patience=2)]
-    return sets, configs, robocal.studies.density_study([s[0] for s in sets], [s[1] for s in sets], configs,
+    return sets, configs, density.density_study([s[0] for s in sets], [s[1] for s in sets], configs,
                                                 [12, 30], rng=9, executor=executor)
 
 

@@ -243,7 +243,7 @@ def test_the_walk_finds_a_mutable_constant():
 
 def test_no_public_module_level_constant_is_mutable():
     modules = _modules()
-    assert len(modules) > 40 and robocal.ga.algorithm in modules and robocal.bench in modules
+    assert len(modules) > 40 and robocal.ga.algorithm in modules
     found = [m for module in modules for m in mutable_constants(module)]
     assert [m for m in found if m.split(":")[0] not in MUTABLE_ALLOWED] == []
     assert set(MUTABLE_ALLOWED) <= {m.split(":")[0] for m in found}   # no stale exception

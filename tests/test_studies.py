@@ -1,10 +1,11 @@
-"""robocal.studies (density study, sessions, blocked splits, harmonics CV), reregister_frames
+"""The book's studies (book/_support: density study, sessions, blocked splits, harmonics CV), reregister_frames
 and the joint maps' range warning, on synthetic data (fast)."""
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from _support import density, real_data
 
 import robocal
 
@@ -46,7 +47,7 @@ class CountingExecutor:
 
 def test_density_study_trends(data):
     q, m = data
-    s = robocal.studies.pose_density_study(UR10, q, m, [30, 120, 400], np.arange(500, 700), np.arange(400),
+    s = real_data.pose_density_study(UR10, q, m, [30, 120, 400], np.arange(500, 700), np.arange(400),
                               seeds=[0, 1], models=["frames", "lm", "maps"])
     assert s.values("lm").shape == (3, 2) and s.n_test == 200
     frames, lm, maps = s.curve("frames"), s.curve("lm"), s.curve("maps")
@@ -65,9 +66,9 @@ def test_density_study_executor_same_numbers(data):
     q, m = data
     kw = dict(sizes=[30, 60], test=np.arange(600, 700), pool=np.arange(300), seeds=[0, 1],
               models=["lm"])
-    serial = robocal.studies.pose_density_study(UR10, q, m, **kw)
+    serial = real_data.pose_density_study(UR10, q, m, **kw)
     ex = CountingExecutor()
-    pooled = robocal.studies.pose_density_study(UR10, q, m, executor=ex, **kw)
+    pooled = real_data.pose_density_study(UR10, q, m, executor=ex, **kw)
     assert ex.submitted == 4
     np.testing.assert_array_equal(pooled.values("lm"), serial.values("lm"))
     assert serial.values("lm")[0, 0] != serial.values("lm")[0, 1]    # the seeds draw differently
@@ -75,17 +76,17 @@ def test_density_study_executor_same_numbers(data):
 
 def test_density_study_max_sizes_and_errors(data):
     q, m = data
-    s = robocal.studies.pose_density_study(UR10, q, m, [30, 60], np.arange(600, 700), np.arange(600),
+    s = real_data.pose_density_study(UR10, q, m, [30, 60], np.arange(600, 700), np.arange(600),
                               seeds=[0], models=["lm", "maps"], max_sizes={"maps": 30})
     v = s.values("maps")
     assert np.isfinite(v[0]).all() and np.isnan(v[1]).all()
     assert s.stops_improving("maps") == 30
     with pytest.raises(ValueError, match="pool, test"):
-        robocal.studies.pose_density_study(UR10, q, m, [30], np.arange(10), np.arange(100))
+        real_data.pose_density_study(UR10, q, m, [30], np.arange(10), np.arange(100))
     with pytest.raises(ValueError, match="sizes"):
-        robocal.studies.pose_density_study(UR10, q, m, [60, 30], np.arange(600, 700))
+        real_data.pose_density_study(UR10, q, m, [60, 30], np.arange(600, 700))
     with pytest.raises(ValueError, match="models"):
-        robocal.studies.pose_density_study(UR10, q, m, [30], np.arange(600, 700), models=["gp"])
+        real_data.pose_density_study(UR10, q, m, [30], np.arange(600, 700), models=["gp"])
     with pytest.raises(ValueError, match="level"):
         s.poses_to_reach("lm", 0.0)
 
@@ -94,28 +95,28 @@ def test_plateau_sessions_and_blocked_splits():
     rng = np.random.default_rng(3)
     t = np.r_[np.full(400, 21.68), [21.74, 21.87, 21.99] * 5, np.full(900, 22.12),
               [21.99, 22.12] * 10, np.full(200, 21.99)]
-    lab = robocal.studies.plateau_sessions(t)
+    lab = real_data.plateau_sessions(t)
     assert np.bincount(lab).tolist() == [407, 918, 210]      # midpoints of the gaps
     assert (np.diff(lab) >= 0).all()
-    splits = robocal.studies.blocked_splits(lab)
+    splits = real_data.blocked_splits(lab)
     assert len(splits) == 3
     for k, (tr, te) in enumerate(splits):
         assert set(lab[te]) == {k} and k not in set(lab[tr])
         assert len(tr) + len(te) == len(t)
     noisy = t + rng.normal(0, 0.001, len(t))
-    assert np.array_equal(robocal.studies.plateau_sessions(noisy, tol=0.02), lab)
+    assert np.array_equal(real_data.plateau_sessions(noisy, tol=0.02), lab)
     with pytest.raises(ValueError, match="plateau"):
-        robocal.studies.plateau_sessions(np.linspace(20, 22, 100))
+        real_data.plateau_sessions(np.linspace(20, 22, 100))
     with pytest.raises(ValueError, match="groups"):
-        robocal.studies.blocked_splits([1, 1, 1])
+        real_data.blocked_splits([1, 1, 1])
 
 
 def test_inner_splits_stay_inside_the_training_block():
     train = np.arange(10, 70)
-    for tr, va in robocal.studies.inner_splits(train, folds=3, rng=0):
+    for tr, va in real_data.inner_splits(train, folds=3, rng=0):
         assert set(tr) | set(va) == set(train) and not set(tr) & set(va)
     labels = np.repeat([0, 1, 2], 30)
-    inner = robocal.studies.inner_splits(np.arange(30, 90), labels)
+    inner = real_data.inner_splits(np.arange(30, 90), labels)
     assert [sorted(set(labels[va])) for _, va in inner] == [[1], [2]]
 
 
@@ -126,15 +127,15 @@ def test_choose_harmonics_widens_past_the_start_range():
     c = np.zeros((6, 12, 2))
     c[1, :, 0] = 2e-4
     m = robocal.calibration.JointMap(c).predict(UR10, q) + g.normal(0, 0.05, (800, 3))
-    splits = robocal.studies.random_splits(np.arange(800), 2, rng=0)
-    narrow = robocal.studies.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8), widen=False)
+    splits = real_data.random_splits(np.arange(800), 2, rng=0)
+    narrow = real_data.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8), widen=False)
     assert narrow.candidates == (0, 2, 4, 8) and narrow.at_edge
-    wide = robocal.studies.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8))
+    wide = real_data.choose_split_harmonics(UR10, q, m, splits, candidates=(2, 4, 8))
     assert wide.chosen >= 12 and not wide.at_edge             # found, and inside the range
     assert wide.candidates[-1] > wide.chosen
     assert wide.curve[list(wide.candidates).index(wide.chosen)] < 0.5 * wide.curve[0]
     assert wide.limit == int(0.5 * 3 * 400 // 12)
-    assert robocal.studies.harmonics_ladder((2, 4, 8), wide.limit)[:len(wide.candidates)] == \
+    assert real_data.harmonics_ladder((2, 4, 8), wide.limit)[:len(wide.candidates)] == \
         list(wide.candidates)
 
 
@@ -142,14 +143,14 @@ def test_validation_study_reports_every_split(data):
     q, m = data[0][:400], data[1][:400]
     splits = {"a": (np.arange(0, 300), np.arange(300, 400)),
               "b": (np.arange(100, 400), np.arange(0, 100))}
-    res = robocal.studies.validation_study(UR10, q, m, splits, folds=2, candidates=(2, 3),
+    res = real_data.validation_study(UR10, q, m, splits, folds=2, candidates=(2, 3),
                                    models=["frames", "lm", "maps"], rng=0)
     assert [r.name for r in res] == ["a", "b"]
     for r in res:
         assert r.choice.chosen == 3 or r.choice.chosen > 3          # the true map has H = 3
         assert r.reports["maps"].mean < 0.7 * r.reports["lm"].mean < r.reports["frames"].mean
     with pytest.raises(ValueError, match="share rows"):
-        robocal.studies.validation_study(UR10, q, m, {"x": (np.arange(10, 100), np.arange(50))})
+        real_data.validation_study(UR10, q, m, {"x": (np.arange(10, 100), np.arange(50))})
     assert all(r.choice.chosen in r.choice.candidates for r in res)
 
 
@@ -219,7 +220,14 @@ def test_saved_joint_map_keeps_its_range(tmp_path):
 
 def test_density_study_whole_pool_fitted_once(data):
     q, m = data
-    s = robocal.studies.pose_density_study(UR10, q, m, [30, 100], np.arange(600, 700), np.arange(100),
+    s = real_data.pose_density_study(UR10, q, m, [30, 100], np.arange(600, 700), np.arange(100),
                               seeds=[0, 1], models=["lm"])
     v = s.values("lm")
     assert v[0, 0] != v[0, 1] and v[1, 0] == v[1, 1]      # 100 = the whole pool
+
+
+@pytest.mark.parametrize("module", [density, real_data], ids=lambda m: m.__name__)
+def test_study_doctests(module):
+    import doctest
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0

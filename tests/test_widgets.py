@@ -11,9 +11,8 @@ import sys
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import pytest
-
-from robocal import widgets as robocal_widgets
-from robocal.widgets import DPI_KEY, FONT_PT_KEY, figure_widget, png_text, shown_image
+from _support import widgets as robocal_widgets
+from _support.widgets import DPI_KEY, FONT_PT_KEY, figure_widget, png_text, shown_image
 
 
 def draw_line(k=1, label="a"):

@@ -26,10 +26,7 @@ MODULES = [
     ("robocal.ga", "Genetic algorithm"),
     ("robocal.nn", "Networks"),
     ("robocal.calibration", "Calibration"),
-    ("robocal.studies", "Studies on data density and measured data"),
     ("robocal.parallel", "Seeded tasks on executors (process pools, Dask)"),
-    ("robocal.widgets", "Notebook widgets (opt-in)"),
-    ("robocal.bench", "Benchmarks against peers (opt-in)"),
 ]
 
 

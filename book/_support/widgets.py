@@ -26,7 +26,7 @@ import io
 import itertools
 import math
 
-from ._validate import check_int
+from robocal._validate import check_int
 
 __all__ = ['figure_png', 'figure_widget']
 
@@ -162,7 +162,7 @@ def record_text_sizes(fig) -> None:
     """Figure hook: PNGs saved from ``fig`` record its smallest font size.
 
     Meant for matplotlib's ``figure.hooks`` setting (the book's
-    ``book/matplotlibrc`` lists ``robocal.widgets:record_text_sizes``), so
+    ``book/matplotlibrc`` lists ``_support.widgets:record_text_sizes``), so
     that the figures the notebook shows inline carry :data:`FONT_PT_KEY` and
     :data:`DPI_KEY` like those of :func:`figure_png`.
 

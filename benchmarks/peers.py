@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import paper
-from ..calibration.core import make_problem
-from ..calibration.problem import (
+from robocal import paper
+from robocal.calibration.core import make_problem
+from robocal.calibration.problem import (
     Fit,
     Problem,
     _decoded_names,
@@ -35,8 +35,8 @@ from ..calibration.problem import (
     make_encoding,
     run_de,
 )
-from ..data.simulation import make_dataset, random_errors
-from ..kinematics.serial import kr6r900
+from robocal.data.simulation import make_dataset, random_errors
+from robocal.kinematics.serial import kr6r900
 
 log = logging.getLogger(__name__)
 
@@ -149,7 +149,7 @@ def fit_ga_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None
                 bounds=(0.02, 2.0), encoding="identifiable", **options) -> Fit:
     """robocal's GA (:func:`robocal.evolve`, as ``calibrate(method="ga")`` runs it:
     same genes, objective and options) with the race's history and a ``val_target`` stop."""
-    from ..ga import algorithm as ga
+    from robocal.ga import algorithm as ga
     enc = make_encoding(problem, bounds, encoding)
     rec = _Recorder(problem, enc, val_target, max_seconds)
 

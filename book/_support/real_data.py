@@ -25,22 +25,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import check_float, check_int, check_rng
-from ..calibration.core import calibrate
-from ..calibration.joint_maps import (
+from robocal._validate import check_float, check_int, check_rng
+from robocal.calibration.core import calibrate
+from robocal.calibration.joint_maps import (
     CANDIDATES,
     RIDGE,
     JointMap,
     JointRangeWarning,
     joint_map_design,
 )
-from ..calibration.report import accuracy_report
-from ..kinematics.serial import SerialRobot, check_joints, check_positions
+from robocal.calibration.report import accuracy_report
+from robocal.kinematics.serial import SerialRobot, check_joints, check_positions
 
 #: The models a study can fit, in the order they build on each other.
 MODELS = ("frames", "lm", "maps", "hybrid")
 #: Statistics of :class:`robocal.AccuracyReport` a study tabulates.
 STATS = ("mean", "rms", "p90", "max")
+
+__all__ = ['PoseDensityStudy', 'SplitHarmonicsChoice', 'SplitResult', 'blocked_splits', 'choose_split_harmonics', 'harmonics_curve', 'harmonics_ladder', 'inner_splits', 'plateau_sessions', 'pose_density_study', 'random_splits', 'validation_study']
 
 
 # --------------------------------------------------------------------------- helpers
@@ -105,7 +107,7 @@ def fit_models(robot, q, measured, models=MODELS, harmonics="auto", rng=None,
         results["lm"] = lm
         out["lm"] = lm.predict
         if "maps" in models:
-            from ..calibration.joint_maps import fit_joint_map, select_harmonics
+            from robocal.calibration.joint_maps import fit_joint_map, select_harmonics
             h = select_harmonics(lm.robot, q, measured) if harmonics == "auto" else harmonics
             if h:
                 jmap = fit_joint_map(lm.robot, q, measured, h)

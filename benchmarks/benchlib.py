@@ -6,7 +6,7 @@
   pytorch-kinematics (a float64 ``SerialChain``); :func:`check_peer_fk`
   first proves the peers compute the same poses, then :func:`fk_rates`
   times full 4x4 poses on the same joints.
-* The optimiser race (:func:`optimiser_race`, from :mod:`robocal.bench.peers`).
+* The optimiser race (:func:`optimiser_race`, from :mod:`peers`).
 * Network training: batched against sequential (:func:`training_speedup`).
 
 Peers are optional (``pip install -r requirements-bench.txt``) and imported
@@ -20,11 +20,7 @@ import os
 import time
 
 import numpy as np
-
-from .._validate import check_int, check_rng
-from ..kinematics.rotations import rotation_to_rpy
-from ..kinematics.serial import SerialRobot, check_joints, mdh_transform
-from .peers import (
+from peers import (
     PAPER_TABLE1,
     PEERS,
     PIP_HINT,
@@ -42,6 +38,10 @@ from .peers import (
     race_target,
     require_peer,
 )
+
+from robocal._validate import check_int, check_rng
+from robocal.kinematics.rotations import rotation_to_rpy
+from robocal.kinematics.serial import SerialRobot, check_joints, mdh_transform
 
 __all__ = ['fk_rates', 'optimiser_race', 'peer_available', 'training_speedup']
 
@@ -240,7 +240,7 @@ def thread_settings() -> dict:
 # --------------------------------------------------------------------------- training
 def _compare(x, y, config, seeds, repeats):
     """(sequential s, batched s, largest weight difference), timed in alternation."""
-    from ..nn.batched import train_batched, train_sequential
+    from robocal.nn.batched import train_batched, train_sequential
     warm = dataclasses.replace(config, epochs=1)
     train_sequential(x, y, warm, rng=seeds[:1], num_threads=1)   # untimed warm-up of torch
     train_batched(x, y, warm, rng=seeds[:1], num_threads=1)
@@ -266,9 +266,9 @@ def training_speedup(*, hidden=((50, 50), (16, 16)), members: int = 30, epochs: 
     best of ``repeats`` alternated runs.  Returns hidden -> {"sequential" s,
     "batched" s, "ratio" sequential/batched, "max_weight_diff"}.
     """
-    from ..data.simulation import PAPER_SPLIT, make_dataset, random_errors
-    from ..kinematics.serial import kr6r900
-    from ..nn.mlp import NetworkConfig
+    from robocal.data.simulation import PAPER_SPLIT, make_dataset, random_errors
+    from robocal.kinematics.serial import kr6r900
+    from robocal.nn.mlp import NetworkConfig
     members, epochs = check_int(members, "members", minimum=1), check_int(epochs, "epochs", 1)
     repeats, rng = check_int(repeats, "repeats", minimum=1), check_rng(rng)
     robot = kr6r900()

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..calibration.results import position_errors
-from ..nn import mlp as N
-from ..parallel import run_tasks, task_seeds
+from robocal.calibration.results import position_errors
+from robocal.nn import mlp as N
+from robocal.parallel import run_tasks, task_seeds
 
 __all__ = ["DensityStudy", "density_study"]
 

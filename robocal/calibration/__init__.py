@@ -13,7 +13,14 @@ from .frames import (
                      kabsch,
                      probe_positions,
 )
-from .geometric import IdentifiedParameters, RidgeChoice, fit_geometric, identified_parameters
+from .fit import WorseFitError, WorseFitWarning, parameter_names
+from .geometric import (
+                     IdentifiedParameters,
+                     RidgeChoice,
+                     fit_geometric,
+                     fit_lm,
+                     identified_parameters,
+)
 from .hybrid import HYBRID_CONFIG, HybridCalibrationResult, fit_hybrid, reregister_base
 from .hybrid_cv import HarmonicsChoice, MappedCalibrationResult, NetworkChoice, fit_hybrid_cv
 from .identification import Identifiability, identifiability, observability, select_poses
@@ -35,9 +42,9 @@ from .nonparametric import (
                      position_joints,
 )
 from .persistence import load_result, save_result
-from .problem import Fit, Problem, fit_de, fit_ga, fit_lm, mse_mm2
+from .problem import Fit, Problem, fit_de, fit_ga, mse_mm2
 from .registration import reregister_frames
 from .report import AccuracyReport, accuracy_report
 from .results import CalibrationResult, UndeterminedWarning, position_errors
 
-__all__ = ['accuracy_report', 'AccuracyReport', 'apply_frames', 'calibrate', 'CalibrationResult', 'check_options', 'compensate', 'CompensationWarning', 'estimate_frames', 'Fit', 'fit_de', 'fit_frames', 'fit_ga', 'fit_geometric', 'fit_hybrid', 'fit_hybrid_cv', 'fit_joint_map', 'fit_lm', 'fit_nn', 'FrameFit', 'HarmonicsChoice', 'HYBRID_CONFIG', 'HybridCalibrationResult', 'identifiability', 'Identifiability', 'identified_parameters', 'IdentifiedParameters', 'joint_error', 'joint_map_design', 'JointMap', 'JointRangeWarning', 'kabsch', 'load_result', 'make_problem', 'mse_mm2', 'MappedCalibrationResult', 'METHODS', 'NetworkChoice', 'NN_CONFIG', 'NN_DEFAULTS', 'nn_features', 'NNCalibrationResult', 'observability', 'paper_split', 'position_errors', 'position_joints', 'probe_positions', 'Problem', 'RegistrationWarning', 'reregister_base', 'reregister_frames', 'RidgeChoice', 'save_result', 'select_harmonics', 'select_poses', 'UndeterminedFramesWarning', 'UndeterminedWarning']
+__all__ = ['accuracy_report', 'AccuracyReport', 'apply_frames', 'calibrate', 'CalibrationResult', 'check_options', 'compensate', 'CompensationWarning', 'estimate_frames', 'Fit', 'fit_de', 'fit_frames', 'fit_ga', 'fit_geometric', 'fit_hybrid', 'fit_hybrid_cv', 'fit_joint_map', 'fit_lm', 'fit_nn', 'FrameFit', 'HarmonicsChoice', 'HYBRID_CONFIG', 'HybridCalibrationResult', 'identifiability', 'Identifiability', 'identified_parameters', 'IdentifiedParameters', 'joint_error', 'joint_map_design', 'JointMap', 'JointRangeWarning', 'kabsch', 'load_result', 'make_problem', 'mse_mm2', 'MappedCalibrationResult', 'METHODS', 'NetworkChoice', 'NN_CONFIG', 'NN_DEFAULTS', 'nn_features', 'NNCalibrationResult', 'observability', 'paper_split', 'parameter_names', 'position_errors', 'position_joints', 'probe_positions', 'Problem', 'RegistrationWarning', 'reregister_base', 'reregister_frames', 'RidgeChoice', 'save_result', 'select_harmonics', 'select_poses', 'UndeterminedFramesWarning', 'UndeterminedWarning', 'WorseFitError', 'WorseFitWarning']

@@ -34,12 +34,12 @@ from ..kinematics.serial import (
     check_positions,
 )
 from .frames import FrameFit, _with_frames, apply_frames, estimate_frames, fit_frames
-from .geometric import fit_geometric
+from .geometric import fit_geometric, fit_lm
 from .hybrid import fit_hybrid
 from .hybrid_cv import fit_hybrid_cv
 from .identification import Identifiability, identifiability
 from .nonparametric import OUTPUTS, fit_nn
-from .problem import Fit, Problem, fit_de, fit_ga, fit_lm
+from .problem import Fit, Problem, fit_de, fit_ga
 from .results import CalibrationResult, UndeterminedWarning
 
 #: The frame trap: measurements farther than this RMS (mm) from the modelled flange warn.
@@ -188,7 +188,12 @@ def make_problem(robot, q, measured, q_val=None, measured_val=None) -> Problem:
     return Problem(robot, q, position, ident, q_val, measured_val)
 
 
-def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_val=None,
+#: The method of ``calibrate(method=None)``: the joint frame + table fit when the frames
+#: are estimated, else the table fit.
+DEFAULT_METHOD = {"estimated": "geometric", "otherwise": "lm"}
+
+
+def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_val=None,
               base=None, tool=None, **options) -> CalibrationResult:
     """Identify the MDH table errors of ``robot`` from measured flange positions.
 
@@ -200,7 +205,14 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         Joint values of the measured poses, rad, inside the joint limits.
     measured : (N, 3) or (N, 4, 4) array
         Measured flange positions (or poses; only positions are used), mm.
-    method : {"lm", "ga", "de", "nn", "frames", "hybrid", "geometric", "hybrid_cv"}
+    method : None or {"lm", "ga", "de", "nn", "frames", "hybrid", "geometric", "hybrid_cv"}
+        None (default): "geometric" (the joint frame + table fit) when
+        ``base=tool="estimate"``, else "lm" (:data:`DEFAULT_METHOD`).
+        "lm" and "geometric" are masks of the one least-squares fit
+        (:mod:`robocal.calibration.fit`): "lm" the MDH table with the frames
+        held, "geometric" the table, base and tool jointly; both hold what the
+        poses do not determine at nominal (``info["identified"]``) and take
+        ``fix=[...]`` (names of :func:`robocal.calibration.parameter_names`).
         A key of :data:`METHODS` ("nn": :func:`robocal.calibration.fit_nn`,
         returns its own result type; "frames": base and tool frames only,
         :func:`robocal.calibration.fit_frames`; "hybrid": LM, joint error maps and
@@ -283,6 +295,8 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
     >>> res.train_mse < 1e-16
     True
     """
+    if method is None:
+        method = DEFAULT_METHOD["estimated" if _is_estimate(base) else "otherwise"]
     if not isinstance(method, str) or method not in METHODS:
         raise ValueError(f"method: expected one of {sorted(METHODS)}, got {method!r}")
     check_rng(rng, "rng")

@@ -28,9 +28,10 @@ from ..kinematics.serial import SerialRobot, check_joints
 from ..nn.mlp import NetworkConfig
 from .compensation import compensate
 from .frames import apply_frames, check_registration, check_registration_fit, kabsch
+from .geometric import fit_lm
 from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .nonparametric import NNCalibrationResult, fit_nn
-from .problem import Problem, _mse_mm2, fit_lm
+from .problem import Problem, _mse_mm2
 from .results import ResultContract
 
 #: Network of the hybrid method unless ``config`` or config fields are given:
@@ -39,7 +40,7 @@ from .results import ResultContract
 #: measures it on the UR10).
 HYBRID_CONFIG = NetworkConfig(hidden=(64, 64, 64), epochs=300, learning_rate=3e-3,
                               decay_steps=5000)
-LM_OPTIONS = ("max_nfev", "tol", "refine")
+LM_OPTIONS = ("max_nfev", "fix", "sigma_position", "on_worse")
 MAP_OPTIONS = ("harmonics", "ridge")
 
 
@@ -192,7 +193,7 @@ def fit_hybrid(problem: Problem, rng=None, inputs="joints", config=None, num_thr
         Network inputs (:func:`robocal.calibration.nn_features`, of the LM robot).
     config : NetworkConfig, optional
         Defaults to :data:`HYBRID_CONFIG`; ``**options`` override its fields.
-        ``max_nfev``, ``tol`` and ``refine`` go to the LM step; ``harmonics``
+        ``max_nfev``, ``fix``, ``sigma_position`` and ``on_worse`` go to the LM step; ``harmonics``
         (default ``"auto"``: :func:`robocal.calibration.select_harmonics`; 0 = no map) and
         ``ridge`` to :func:`robocal.calibration.fit_joint_map`.
     num_threads : int

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..kinematics.serial import SerialRobot, check_joints
-from .geometric import _data, _end_robot, _gauss_newton, _start, fit_geometric
+from .fit import make_data
+from .geometric import fit_geometric, refit
 from .hybrid import HYBRID_CONFIG
 from .joint_maps import JointMap, JointRangeWarning, fit_joint_map
 from .nonparametric import MIN_POSES, fit_nn
@@ -226,8 +227,7 @@ def choose_harmonics(robot, data, ridge, candidates=HARMONIC_CANDIDATES, folds=5
     for f in range(folds):
         fit_rows, held = np.flatnonzero(ids != f), np.flatnonzero(ids == f)
         part = data.rows(fit_rows)
-        state, _ = _gauss_newton(robot, part, _start(robot, part), ridge, iterations)
-        end = _end_robot(robot, state.errors, state.base, state.tool)
+        end = refit(robot, part, ridge)
         for k, h in enumerate(cand):
             if h == 0:
                 p = end.fk(data.q[held])[:, :3, 3]
@@ -274,8 +274,7 @@ def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATE
         return NetworkChoice(None, cands, np.array([np.nan]), False, held)
     part = data.rows(rest)
     robot = problem.robot
-    state, _ = _gauss_newton(robot, part, _start(robot, part), ridge, iterations)
-    end = _end_robot(robot, state.errors, state.base, state.tool)
+    end = refit(robot, part, ridge)
     jmap = _fit_map(end, part.q, part.position, harmonics, map_ridge) if harmonics else None
     with warnings.catch_warnings():       # held-out poses just outside the fold's range
         warnings.simplefilter("ignore", JointRangeWarning)
@@ -346,7 +345,7 @@ def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=1.0,
     seed = 0 if rng is None else rng
     geo = fit_geometric(problem, seed, orientation, sigma_position, sigma_orientation, prior,
                         **geometric)
-    data = _data(problem, orientation, sigma_position, sigma_orientation)
+    data = make_data(problem.q, problem.measured, orientation, sigma_position, sigma_orientation)
     choice = choose_harmonics(problem.robot, data, geo.info["ridge"], harmonics, folds, seed,
                               map_ridge)
     jmap = None

@@ -6,9 +6,8 @@ joints and measured flange positions, optional validation set) and returns a
 Units: millimetres and radians; MSE in mm^2 (mean over poses of the squared
 flange position distance).
 
-* ``lm``  -- Levenberg-Marquardt (``scipy.optimize.least_squares``) with the
-  analytic position Jacobian, on a minimal parameter set (the identifiable
-  ``free`` parameters of :func:`robocal.identifiability`).
+* ``lm``, ``geometric`` -- the one least-squares fit, :mod:`robocal.calibration.fit`
+  (its methods in :mod:`robocal.calibration.geometric`).
 * ``ga``  -- the genetic algorithm of :mod:`robocal.ga`, a whole population
   scored by one batched forward-kinematics call.
 * ``de``  -- ``scipy.optimize.differential_evolution`` on the same objective.
@@ -28,7 +27,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import differential_evolution, least_squares
+from scipy.optimize import differential_evolution
 
 from .._validate import check_array, check_int
 from ..ga import algorithm as ga
@@ -111,107 +110,6 @@ def _val_mse(problem, errors) -> float:
         return float("nan")
     return float(population_mse(problem.robot, errors[None], problem.q_val,
                                 problem.measured_val)[0])
-
-
-# --------------------------------------------------------------------------- lm
-def _lm_free(problem, free, hist, t0, max_nfev, tol):
-    """Phase 1: scipy's Levenberg-Marquardt on the ``free`` minimal parameter set."""
-    robot, q, measured = problem.robot, problem.q, problem.measured
-    n = robot.n_joints
-
-    def table(x):
-        e = np.zeros(4 * n)
-        e[free] = x
-        return e.reshape(n, 4)
-
-    def residual(x):
-        return (fk_tables_positions(robot, (robot.mdh + table(x))[None], q)[0] - measured).ravel()
-
-    def jacobian(x):
-        _record_lm(problem, table(x), hist, t0)
-        return position_jacobian(robot.with_errors(table(x)), q).reshape(-1, 4 * n)[:, free]
-
-    sol = least_squares(residual, np.zeros(int(free.sum())), jac=jacobian, method="lm",
-                        ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev, x_scale="jac")
-    return table(sol.x), sol
-
-
-def _record_lm(problem, e, hist, t0):
-    hist["train_mse"].append(float(population_mse(problem.robot, e[None], problem.q,
-                                                  problem.measured)[0]))
-    hist["val_mse"].append(_val_mse(problem, e))
-    hist["seconds"].append(time.perf_counter() - t0)
-
-
-def _significant_rank(s, coef, rank, r2, n_eq, z=5.0):
-    """``rank`` plus the weaker directions whose residual share is significant.
-
-    A direction beyond ``rank`` (weakly identifiable, e.g. a redundancy that
-    holds only to first order) is used only when its residual component
-    exceeds ``z`` times the noise level estimated from the residual, so
-    noise-free data is fitted exactly while noise is not amplified.
-    """
-    sigma2 = max(r2 - float(coef[:rank] @ coef[:rank]), 0.0) / max(n_eq - rank, 1)
-    k = rank
-    while k < len(s) and s[k] > 1e-13 * s[0] and coef[k] ** 2 > z * z * sigma2:
-        k += 1
-    return k
-
-
-def gauss_newton_step(robot, errors, q, measured, rank) -> np.ndarray:
-    """One Gauss-Newton step on the full table, restricted to the identifiable
-    subspace at ``errors``: the ``rank`` leading right singular vectors of the
-    column-scaled Jacobian, plus weak directions the residual significantly
-    points along (:func:`_significant_rank`).
-
-    Returns the new errors (n, 4) and the squared residual norm (mm^2) at
-    the old ones."""
-    r = (fk_tables_positions(robot, (robot.mdh + errors)[None], q)[0] - measured).ravel()
-    J = position_jacobian(robot.with_errors(errors), q).reshape(len(r), -1)
-    scale = np.linalg.norm(J, axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
-    u, s, vt = np.linalg.svd(J / scale, full_matrices=False)
-    coef = u.T @ r
-    k = _significant_rank(s, coef, rank, float(r @ r), len(r))
-    step = vt[:k].T @ (coef[:k] / s[:k])
-    return errors - (step / scale).reshape(errors.shape), float(r @ r)
-
-
-def fit_lm(problem: Problem, rng=None, max_nfev=100, tol=1e-15, refine=3) -> Fit:
-    """Levenberg-Marquardt on the identifiable ``free`` parameters, then
-    up to ``refine`` Gauss-Newton steps on the whole table restricted to the
-    identifiable subspace (the ``free`` set's null directions are exact only
-    to first order, so the minimal model alone stops near 1e-8 mm on
-    noise-free data; the refinement reaches machine precision). A step that
-    does not lower the training MSE is not taken, and the history's last
-    ``train_mse`` is the fit of the returned table."""
-    max_nfev = check_int(max_nfev, "max_nfev", minimum=1)
-    refine = check_int(refine, "refine", minimum=0)
-    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 0:
-        raise ValueError(f"refine: expected an integer >= 0 (Gauss-Newton steps), got {refine!r}")
-    free = problem.ident.free
-    hist = {"train_mse": [], "val_mse": [], "seconds": []}
-    t0 = time.perf_counter()
-    e, sol = _lm_free(problem, free, hist, t0, max_nfev, tol)
-
-    def fit_mse(errors):
-        return float(population_mse(problem.robot, errors[None], problem.q, problem.measured)[0])
-
-    best = fit_mse(e)
-    for _ in range(int(refine)):
-        new, _ = gauss_newton_step(problem.robot, e, problem.q, problem.measured,
-                                   problem.ident.rank)
-        trial = fit_mse(new)
-        if not trial < best * (1 - 1e-9):   # a step that gains nothing is not taken
-            break
-        e, best = new, trial
-        _record_lm(problem, e, hist, t0)
-    if not hist["train_mse"] or hist["train_mse"][-1] != best:
-        _record_lm(problem, e, hist, t0)      # the history ends at what is returned
-    names = tuple(str(s) for s in np.asarray(error_names(problem.robot.n_joints))[free])
-    return Fit(e, hist, names, {"nfev": int(sol.nfev), "njev": int(sol.njev or 0),
-                                "status": int(sol.status), "message": str(sol.message),
-                                "refine": int(refine)})
 
 
 # --------------------------------------------------------------------------- encodings

@@ -531,7 +531,7 @@ def test_metres_with_a_distant_tracker_name_the_unit():
 
 # --------------------------------------------------------------------------- scalars
 NUMERIC_OPTIONS = {
-    "lm": ["max_nfev", "refine", "tol"],
+    "lm": ["max_nfev", "tol"],
     "ga": ["population", "generations", "max_seconds", "target"],
     "de": ["maxiter", "popsize", "max_seconds", "target"],
     "nn": ["epochs", "batch_size", "learning_rate", "holdout"],
@@ -622,7 +622,7 @@ def test_a_model_returning_nan_is_blamed_not_q():
 def test_the_calibrate_docstring_lists_only_accepted_lm_options():
     doc = inspect.getdoc(robocal.calibrate)
     assert "ftol" not in doc
-    robocal.calibrate(ROBOT, Q, POS, method="lm", tol=1e-12, max_nfev=50, refine=1)
+    robocal.calibrate(ROBOT, Q, POS, method="lm", tol=1e-12, max_nfev=50)
 
 
 def test_text_joints_are_refused_even_when_they_parse():

@@ -57,10 +57,13 @@ def test_frames_method_predicts_with_its_frames(clean):
 
 
 # --------------------------------------------------------------------------- lm
-def test_lm_noise_free_reaches_machine_precision(lm_clean, test_set):
+def test_lm_noise_free_reaches_the_curvature_floor(lm_clean, test_set):
+    # the directions the poses do not determine are held at nominal (judged there); the
+    # null directions curve, so noise-free data is fitted to second order in the errors
+    # (~1e-9 mm for errors of 1e-3), not to machine precision
     err = position_errors(lm_clean.predict(test_set.q), test_set.measured_position)
-    assert err["rms"] <= 1e-10
-    assert lm_clean.train_mse <= 1e-20
+    assert err["rms"] <= 1e-8
+    assert lm_clean.train_mse <= 1e-16
 
 
 def test_lm_recovers_the_identifiable_combinations(lm_clean):
@@ -70,12 +73,12 @@ def test_lm_recovers_the_identifiable_combinations(lm_clean):
     found = ident.project(flatten_errors(lm_clean.errors))
     # equal to first order; the null directions are curved, hence 1e-3 (mm, rad)
     np.testing.assert_allclose(found, true, atol=1e-3)
-    # and the parameters of joints 1-4 outside any combination come back exactly
-    # (the wrist's are tied to the curved alpha6/a6 null directions)
+    # and the parameters of joints 1-4 outside any combination come back to 1e-7
+    # (second order: the wrist's null directions, held at nominal, curve)
     plain = [n for n in ident.names if n[-1] in "1234" and n != "dd2"]
     free = ident.free & np.isin(ident.names, plain)
     np.testing.assert_allclose(flatten_errors(lm_clean.errors)[free],
-                               flatten_errors(ERRORS)[free], atol=1e-9)
+                               flatten_errors(ERRORS)[free], atol=1e-7)
 
 
 def test_lm_with_noise_reaches_the_noise_floor(noisy, test_set):
@@ -110,7 +113,8 @@ def test_result_is_frozen_and_robot_untouched(clean):
     assert res.predict(clean.q[:6].reshape(2, 3, 6)).shape == (2, 3, 3)
     assert set(res.history) >= {"train_mse", "val_mse", "seconds"}
     assert np.isnan(res.history["val_mse"]).all()
-    assert "dd2" in res.combinations and len(res.parameters) == 20
+    assert "dd2" in res.combinations and len(res.parameters) == 24
+    assert res.info["identified"].rank == 20
 
 
 # --------------------------------------------------------------------------- ga, de

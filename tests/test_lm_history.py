@@ -1,4 +1,4 @@
-"""The LM result reports the fit of what it returns (never a rejected Gauss-Newton step)."""
+"""The one fit reports the fit of what it returns (its best iterate, never a rejected step)."""
 import numpy as np
 import pytest
 
@@ -13,22 +13,23 @@ def fitted_mse(res, q, measured):
     return robocal.position_errors(res.predict(q), measured)["mse"]
 
 
-@pytest.mark.parametrize("refine", [0, 1, 3])
-def test_simulated_history_ends_at_the_returned_fit(refine):
+@pytest.mark.parametrize("method", ["lm", "geometric"])
+def test_simulated_history_ends_at_the_returned_fit(method):
     true = ROBOT.with_errors(robocal.random_errors(ROBOT, rng=1))
     data = robocal.make_dataset(ROBOT, true, 60, rng=2)
-    res = robocal.calibrate(ROBOT, data.q, data.measured_position, refine=refine)
+    res = robocal.calibrate(ROBOT, data.q, data.measured_position, method=method)
     assert res.train_mse == pytest.approx(fitted_mse(res, data.q, data.measured_position),
                                           rel=1e-9, abs=1e-20)
-    # the refinement never makes the fit worse than the LM phase's last accepted point
+    # the history records improvements only: its last entry is its best
     assert res.history["train_mse"][-1] <= min(res.history["train_mse"]) * (1 + 1e-9)
+    assert res.info["cost"] <= res.info["cost_start"]
 
 
-@pytest.mark.parametrize("refine", [-5, 1.5, "3", True])
-def test_refine_must_be_a_count(refine):
+@pytest.mark.parametrize("max_nfev", [-5, 1.5, "3", True])
+def test_max_nfev_must_be_a_count(max_nfev):
     data = robocal.make_dataset(ROBOT, ROBOT, 40, rng=2)
-    with pytest.raises(ValueError, match="refine"):
-        robocal.calibrate(ROBOT, data.q, data.measured_position, refine=refine)
+    with pytest.raises((ValueError, TypeError), match="max_nfev"):
+        robocal.calibrate(ROBOT, data.q, data.measured_position, max_nfev=max_nfev)
 
 
 @pytest.mark.skipif(not HAVE_DATA, reason="ipa-robot-accuracy data not found (see robocal.data.ipa)")
@@ -39,8 +40,8 @@ def test_real_subsets_report_their_own_fit(series, n):
     d = robocal.load_ipa(series=series)
     rows = np.sort(np.random.default_rng(n).choice(len(d), size=min(n, len(d)), replace=False))
     q, m = d.q[rows], d.measured_position[rows]
-    for refine in (0, 3):
+    for method in ("lm", "geometric"):
         res = robocal.calibrate(robocal.ur10(), q, m, base="estimate", tool="estimate",
-                                refine=refine, rng=0)
+                                method=method, rng=0)
         assert res.train_mse == pytest.approx(fitted_mse(res, q, m), rel=1e-6)
         assert res.train_mse < 5.0          # mm^2 per pose: a real fit, not a diverged step

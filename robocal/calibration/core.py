@@ -243,9 +243,11 @@ def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_va
     **options
         Method options, all checked before anything is fitted (an unknown
         name or a bad value is a ``ValueError`` naming it): lm -- ``max_nfev``
-        (100), ``tol`` (1e-15, the tolerance of scipy's
-        least squares on the cost, the step and the gradient), ``refine`` (3
-        Gauss-Newton steps); ga -- ``population``
+        (200), ``tol`` (1e-12, the tolerance of scipy's
+        least squares on the cost, the step and the gradient), ``fix``,
+        ``sigma_position`` (mm), ``on_worse`` ("warn" or "raise"); geometric -- those
+        and ``orientation``, ``sigma_orientation``, ``prior``, ``ridges``, ``folds``
+        (:func:`robocal.calibration.fit_geometric`); ga -- ``population``
         (30), ``generations``, ``max_seconds``, ``target`` (training MSE,
         mm^2), ``bounds`` ((0.02 rad, 2 mm)), ``encoding`` ("identifiable" or
         "raw") and any :class:`robocal.GAOptions` field; de --
@@ -396,7 +398,6 @@ def _harmonics(v, name):
 #: method's own constructor does not check: GAOptions and NetworkConfig check theirs).
 OPTION_CHECKS = MappingProxyType({
     "max_nfev": lambda v, n: check_int(v, n, minimum=1),
-    "refine": lambda v, n: check_int(v, n, minimum=0),
     "maxiter": lambda v, n: check_int(v, n, minimum=1),
     "popsize": lambda v, n: check_int(v, n, minimum=1),
     "num_threads": lambda v, n: check_int(v, n, minimum=1, allow_none=True),
@@ -433,7 +434,7 @@ def check_options(method: str, options: dict) -> None:
                          f"valid are {sorted(names)}")
     for name, value in options.items():
         if name == "tol":
-            check_float(value, name, minimum=0, strict=method in ("lm", "hybrid"))
+            check_float(value, name, minimum=0, strict=method in ("lm", "hybrid", "geometric"))
         elif name == "output" and method == "nn":
             check_choice(value, name, OUTPUTS)
         elif name in ("inputs", "config"):

@@ -266,7 +266,7 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float)
 
 def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0.0,
           max_nfev: int = 200, rtol: float = RTOL, on_worse: str = "warn",
-          monitor=None) -> Solution:
+          monitor=None, tol: float = 1e-12) -> Solution:
     """The masked least-squares fit from ``start`` over the ``active`` parameters.
 
     ``ridge`` (>= 0) pulls the MDH errors toward the nominal table with one residual
@@ -309,8 +309,8 @@ def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0
     cost_start = 0.5 * float(r0 @ r0)
     nfev = 1
     if basis.shape[1]:
-        sol = least_squares(fun, z0, jac=jac, method="trf", x_scale="jac", ftol=1e-12,
-                            xtol=1e-12, gtol=1e-12, max_nfev=max_nfev)
+        sol = least_squares(fun, z0, jac=jac, method="trf", x_scale="jac", ftol=tol,
+                            xtol=tol, gtol=tol, max_nfev=max_nfev)
         nfev += int(sol.nfev)
     z = best["z"]
     x = basis @ z

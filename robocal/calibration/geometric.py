@@ -92,7 +92,7 @@ def _history(problem, t0):
 
 def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
                sigma_orientation=None, prior="none", ridges=RIDGES, folds=FOLDS, fix=(),
-               max_nfev=200, on_worse="warn") -> Fit:
+               max_nfev=200, on_worse="warn", tol=1e-12) -> Fit:
     """The one fit with mask ``which`` ("table", "frames", "all"); see :func:`fit_geometric`."""
     t0 = time.perf_counter()
     robot = problem.robot
@@ -110,7 +110,7 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
                                 0 if rng is None else rng)
         ridge = choice.ridge
     hist, monitor = _history(problem, t0)
-    sol = F.solve(robot, data, active, start, ridge, max_nfev, on_worse=on_worse,
+    sol = F.solve(robot, data, active, start, ridge, max_nfev, on_worse=on_worse, tol=tol,
                   monitor=lambda st: monitor(st.robot(robot)))
     end = sol.state.robot(robot)
     if not hist["train_mse"]:
@@ -121,7 +121,7 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
             "ridge_choice": choice, "orientation": orientation is not None,
             "identified": ident, "nfev": sol.nfev, "mask": which, "fixed": list(fixed),
             "undetermined": ident.by_status().get("undetermined", []),
-            "std": sol.std, "cost_start": sol.cost_start, "cost": sol.cost}
+            "cost_start": sol.cost_start, "cost": sol.cost}
     names = tuple(np.asarray(parameter_names(n))[active].tolist())
     return Fit(sol.state.errors.reshape(n, 4), hist, names, info, robot=end)
 
@@ -136,18 +136,20 @@ def refit(robot, data, ridge: float = 0.0, which: str = "all", max_nfev: int = 5
         return F.solve(robot, data, active, start, ridge, max_nfev).state.robot(robot)
 
 
-def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=1.0, on_worse="warn") -> Fit:
+def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=1.0, on_worse="warn",
+           tol=1e-12) -> Fit:
     """The MDH table errors with the frames held (``method="lm"``): the one fit with
     the "table" mask on positions, trust-region least squares in the subspace the
     poses determine (the rest stays at nominal, ``info["identified"]``)."""
     fit = fit_masked(problem, "table", rng, None, sigma_position, None, "none", fix=fix,
-                     max_nfev=max_nfev, on_worse=on_worse)
-    return Fit(fit.errors, fit.history, fit.parameters, fit.info)
+                     max_nfev=max_nfev, on_worse=on_worse, tol=tol)
+    info = {k: v for k, v in fit.info.items() if k not in ("base", "tool")}   # held
+    return Fit(fit.errors, fit.history, fit.parameters, info)
 
 
 def fit_geometric(problem, rng=None, orientation=None, sigma_position=1.0,
                   sigma_orientation=None, prior="none", ridges=RIDGES, folds=FOLDS, fix=(),
-                  max_nfev=200, on_worse="warn") -> Fit:
+                  max_nfev=200, on_worse="warn", tol=1e-12) -> Fit:
     """MDH errors, base and full tool pose in one weighted fit (``method="geometric"``).
 
     Parameters
@@ -174,6 +176,8 @@ def fit_geometric(problem, rng=None, orientation=None, sigma_position=1.0,
         Parameters held at their start (names of :func:`parameter_names`).
     max_nfev : int
         Most evaluations of the residuals.
+    tol : float
+        Tolerance of scipy's ``least_squares`` on the cost, the step and the gradient.
     on_worse : "warn" or "raise"
         What a fit ending above its start does (:class:`robocal.calibration.WorseFitWarning`,
         :class:`robocal.calibration.WorseFitError`).
@@ -199,7 +203,7 @@ def fit_geometric(problem, rng=None, orientation=None, sigma_position=1.0,
     True
     """
     return fit_masked(problem, "all", rng, orientation, sigma_position, sigma_orientation,
-                      prior, ridges, folds, fix, max_nfev, on_worse)
+                      prior, ridges, folds, fix, max_nfev, on_worse, tol)
 
 
 # --------------------------------------------------------------------------- what is determined

@@ -40,7 +40,7 @@ from .results import ResultContract
 #: measures it on the UR10).
 HYBRID_CONFIG = NetworkConfig(hidden=(64, 64, 64), epochs=300, learning_rate=3e-3,
                               decay_steps=5000)
-LM_OPTIONS = ("max_nfev", "fix", "sigma_position", "on_worse")
+LM_OPTIONS = ("max_nfev", "fix", "sigma_position", "on_worse", "tol")
 MAP_OPTIONS = ("harmonics", "ridge")
 
 

@@ -601,8 +601,8 @@ def _check_value(obj, where):
                                             or obj.pose_errors.ndim != 2
                                             or obj.pose_errors.shape[1] != k):
             raise _Bad(f"{where}.pose_errors", f"expected (N, {k}) squared errors (mm^2)")
-        if obj.rule not in ("min", "significant"):
-            raise _Bad(f"{where}.rule", f"expected 'min' or 'significant', got {obj.rule!r}")
+        if obj.rule not in ("min", "significant", "trimmed"):
+            raise _Bad(f"{where}.rule", f"expected 'trimmed', 'min' or 'significant', got {obj.rule!r}")
     elif isinstance(obj, IdentifiedParameters):
         m = len(obj.names)
         _strings(obj.names, f"{where}.names", "a tuple of names", tuple)

@@ -94,6 +94,9 @@ def _parameters(result, q, measured) -> list:
     from .kinematics.serial import error_names
     rows = []
     result = getattr(result, "parametric", result)      # a hybrid's LM step
+    ident = (getattr(result, "info", {}) or {}).get("identified")
+    if isinstance(result, CalibrationResult) and getattr(ident, "std", None) is not None:
+        return _fit_parameters(result, ident)
     if isinstance(result, CalibrationResult) and result.method != "frames":
         names = error_names(result.robot.n_joints)
         # the table's errors as the equivalent errors of the identifiable (free) set
@@ -104,6 +107,38 @@ def _parameters(result, q, measured) -> list:
             rows.append((names[i], float(values[i]), std.get(names[i]), unit))
     fit = (getattr(result, "info", {}) or {}).get("frames")
     if fit is not None and hasattr(fit, "std"):
+        values = np.concatenate([np.zeros(3), fit.base[:3, 3], fit.tool])
+        for name, v, s in zip(fit.parameters, values, fit.std):
+            unit = "rad" if name.startswith("base_r") else "mm"
+            rows.append((name, float(v) if unit == "mm" else None, float(s), unit))
+    return rows
+
+
+def _fit_parameters(result, ident) -> list:
+    """Rows of the one fit (``info["identified"]``): every fitted parameter with its value
+    and 1-sigma, those the poses do not determine marked (held at nominal along the
+    undetermined directions), then the frames the fit held."""
+    n = result.robot.n_joints
+    values = np.concatenate([np.asarray(result.errors, float).ravel(), np.full(12, np.nan)])
+    info = result.info
+    if "base" in info:
+        values[4 * n + 3:4 * n + 6] = np.asarray(info["base"])[:3, 3]
+        # the probe in the flange: the estimated offset, then the fit's step from it
+        start = getattr(info.get("frames"), "tool", np.zeros(3))
+        values[4 * n + 9:] = start + np.asarray(info.get("tool_step", np.eye(4)))[:3, 3]
+    rows = []
+    for k, name in enumerate(ident.names):
+        status = ident.status[name]
+        if status == "not fitted":
+            continue
+        unit = "rad" if name[1:].startswith(("alpha", "theta")) or "_r" in name else "mm"
+        v = None if np.isnan(values[k]) else float(values[k])
+        if status == "determined":
+            rows.append((name, v, float(ident.std[k]), unit))
+        else:
+            rows.append((name, v, None, f"{unit}  {status}"))
+    fit = info.get("frames")
+    if "base" not in info and fit is not None and hasattr(fit, "std"):
         values = np.concatenate([np.zeros(3), fit.base[:3, 3], fit.tool])
         for name, v, s in zip(fit.parameters, values, fit.std):
             unit = "rad" if name.startswith("base_r") else "mm"
@@ -125,8 +160,8 @@ def _report_lines(title, stats: dict, params: list, warns: list) -> list:
         lines.append("identified parameters (rad, mm; +- 1 sigma from the Jacobian and residuals):")
         for name, value, std, unit in params:
             if name == FRAME_PARAMETERS[0]:
-                lines.append("  frames, estimated before the table fit (base: the robot in the "
-                             "measuring frame, rotation vector; tool: the probe in the flange):")
+                lines.append("  frames (base: the robot in the measuring frame, rotation vector; "
+                             "tool: the probe in the flange):")
             v = "(rotation)" if value is None else f"{value:+.6e}"
             s = "" if std is None else f" +- {std:.2e}"
             lines.append(f"  {name:<10} {v:>14}{s} {unit}")
@@ -173,6 +208,9 @@ def cmd_calibrate(args) -> int:
     train, val = _split(len(data), args.holdout, args.seed)
     q, m = data.q[train], data.measured_position[train]
     frames = {"base": "estimate", "tool": "estimate"} if args.frames == "estimate" else {}
+    if args.method is None:
+        from .calibration.core import DEFAULT_METHOD
+        args.method = DEFAULT_METHOD["estimated" if frames else "otherwise"]
     extra = {} if not len(val) else {"q_val": data.q[val], "measured_val": data.measured_position[val]}
     _progress(args, f"calibrating {robot.name or args.robot} with {args.method} on {len(train)} "
                     f"poses ({len(val)} held out) ...")
@@ -344,8 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="unit of the joint columns (required: never guessed)")
     c.add_argument("--out", required=True, metavar="PREFIX",
                    help="result file name (.json is added); never overwritten")
-    c.add_argument("--method", default="lm", choices=sorted(METHODS),
-                   help="lm (default), ga, de, frames, nn or hybrid")
+    c.add_argument("--method", default=None, choices=sorted(METHODS),
+                   help="default: geometric (table, base and tool jointly) with --frames "
+                        "estimate, else lm (the table); or ga, de, frames, nn, hybrid, hybrid_cv")
     c.add_argument("--frames", default="given", choices=("given", "estimate"),
                    help="given: the robot's base and flange frames hold (default); estimate: "
                         "the positions are a probe in a tracker's frame, identify both frames")

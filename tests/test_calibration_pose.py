@@ -85,7 +85,7 @@ def test_identified_parameters_names_the_redundancies():
 def test_ridge_is_chosen_on_the_training_poses_only():
     r, _, _, q, pos, R = simulated(40, rng=7, noise=1.0)
     kw = dict(method="geometric", base="estimate", tool="estimate", orientation=R,
-              sigma_position=SP, sigma_orientation=SO, rng=0, folds=4)
+              sigma_position=SP, sigma_orientation=SO, rng=0, folds=4, prior="cv")
     a = robocal.calibrate(r, q, pos, **kw)
     qv = robocal.sample_joints(r, 30, rng=99)
     b = robocal.calibrate(r, q, pos, q_val=qv, measured_val=r.fk(qv)[:, :3, 3] + 50.0, **kw)
@@ -93,25 +93,21 @@ def test_ridge_is_chosen_on_the_training_poses_only():
     np.testing.assert_array_equal(ca.cv_mse, cb.cv_mse)                # validation poses unseen
     assert ca.pose_errors.shape == (40, len(cp.RIDGES)) and ca.ridge == cb.ridge
     assert ca.ridge in cp.RIDGES
-    loo = robocal.calibrate(r, q, pos, **{**kw, "folds": "loo"}).info["ridge_choice"]
-    assert loo.folds == 40 and np.all(np.isfinite(loo.cv_mse))
 
 
-def test_loo_shortcut_matches_refitting_on_a_linear_problem():
-    # exact model, one pose dropped: the hat-matrix residual equals a real refit's
-    r, _, _, q, pos, R = simulated(25, rng=8, noise=1.0)
-    data = cp._Data(q, pos, R, np.full((25, 3), 1 / SP), np.full((25, 3), 1 / SO))
-    fr = robocal.estimate_frames(r, q, pos)
-    framed = robocal.calibration.apply_frames(r, fr.base, fr.tool)
-    keep = np.arange(25) != 4
-    # without a ridge the shortcut is the refit to first order; with one, the refit's penalty
-    # weights (J^T J)_kk change with the pose dropped, the shortcut keeps the full set's
-    for ridge, rtol in ((0.0, 1e-3), (1e-3, 0.25)):
-        st, _ = cp._gauss_newton(framed, data, cp._start(framed, data), ridge, 30)
-        loo = cp._loo_position_errors(framed, data, st, ridge)
-        st4, _ = cp._gauss_newton(framed, data.rows(keep), st, ridge, 30)
-        p4 = cp._end_robot(framed, st4.errors, st4.base, st4.tool).fk(q[4])[:3, 3]
-        np.testing.assert_allclose(loo[4], p4 - pos[4], atol=rtol * np.abs(loo[4]).max())
+def test_one_outlier_pose_does_not_decide_the_ridge():
+    # one pose 50 mm off: its held-out error would dominate a mean; the trimmed score ignores it
+    r, _, _, q, pos, R = simulated(40, rng=8, noise=1.0)
+    bad = pos.copy()
+    bad[3] += [50.0, 0.0, 0.0]
+    kw = dict(method="geometric", base="estimate", tool="estimate", orientation=R,
+              sigma_position=SP, sigma_orientation=SO, rng=0, folds=4, prior="cv")
+    c = robocal.calibrate(r, q, bad, **kw).info["ridge_choice"]
+    assert c.rule == "trimmed"
+    assert np.max(c.pose_errors[3]) > 100.0 * np.median(c.pose_errors)     # the outlier
+    # the chosen candidate's score is the best one, and every score is of the clean poses' size
+    assert c.cv_mse[list(c.candidates).index(c.ridge)] == c.cv_mse.min()
+    assert c.cv_mse.max() < 100.0 * c.cv_mse.min()
 
 
 def test_hybrid_falls_back_to_geometry_without_joint_dependent_errors():

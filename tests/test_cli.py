@@ -229,9 +229,9 @@ def test_the_howto_example_numbers(tmp_path, capsys):
                        "--out", tmp_path / "my_kr6", "-q")
     assert code == 0
     np.testing.assert_allclose(stats_line(out, "calibrated, training"),
-                               [48, 0.0776, 0.0685, 0.1097, 0.1732], atol=2e-4)
+                               [48, 0.0323, 0.0297, 0.0437, 0.0656], atol=2e-4)
     np.testing.assert_allclose(stats_line(out, "calibrated, holdout"),
-                               [12, 0.1327, 0.1096, 0.2252, 0.2333], atol=2e-4)
+                               [12, 0.0436, 0.0401, 0.0626, 0.0736], atol=2e-4)
     code, out, _ = run(capsys, "compensate", tmp_path / "my_kr6.json", ex / "kr6_targets.csv",
                        "--unit", "deg", "--out", tmp_path / "commands.csv", "-q")
     assert code == 0 and "5 commands" in out

@@ -117,7 +117,8 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
         monitor(end)
     hist = {**hist, "cost": sol.history["cost"]}
     ident = F.identified(sol, ridge, fixed)
-    info = {"base": sol.state.base, "tool": robot.flange @ sol.state.tool, "ridge": ridge,
+    info = {"base": sol.state.base, "tool": robot.flange @ sol.state.tool,
+            "tool_step": sol.state.tool, "ridge": ridge,
             "ridge_choice": choice, "orientation": orientation is not None,
             "identified": ident, "nfev": sol.nfev, "mask": which, "fixed": list(fixed),
             "undetermined": ident.by_status().get("undetermined", []),
@@ -143,7 +144,7 @@ def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=1.0, on_worse
     poses determine (the rest stays at nominal, ``info["identified"]``)."""
     fit = fit_masked(problem, "table", rng, None, sigma_position, None, "none", fix=fix,
                      max_nfev=max_nfev, on_worse=on_worse, tol=tol)
-    info = {k: v for k, v in fit.info.items() if k not in ("base", "tool")}   # held
+    info = {k: v for k, v in fit.info.items() if k not in ("base", "tool", "tool_step")}
     return Fit(fit.errors, fit.history, fit.parameters, info)
 
 

@@ -55,10 +55,10 @@ FRAME_PARAMETER_NAMES = ("base_rx", "base_ry", "base_rz", "base_x", "base_y", "b
 RTOL = 1e-7
 #: Directions whose standard deviation (at the given sigmas) exceeds this in any angle
 #: (rad) or length (mm) are not fitted: the poses do not determine them.
-LIMIT_RAD, LIMIT_MM = 0.05, 50.0
+LIMIT_RAD, LIMIT_MM = 1e-2, 10.0
 #: A parameter with more than this share (of its unit vector, column-scaled) outside
 #: the fitted subspace is reported "undetermined".
-NULL_SHARE = 1e-6
+NULL_SHARE = 1e-3
 #: Fewer redundant equations than this: the variance factor is at least 1 (the given sigmas).
 MIN_DOF = 10
 #: The masks of the geometric method names.
@@ -239,7 +239,8 @@ class Solution:
     pose_cost: np.ndarray      # (N,) squared weighted residual of every pose at the end
 
 
-def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float):
+def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
+              noise: float = 1.0):
     """The fitted directions of the active columns: basis (p, r) in parameter units,
     singular values and each parameter's share outside the subspace."""
     p = len(active)
@@ -255,7 +256,7 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float)
     keep = s_all > rtol * max(s_all.max(initial=0.0), 1e-300)
     limit = np.where(angle[active], LIMIT_RAD, LIMIT_MM)
     for k in np.flatnonzero(keep):     # standard deviation of the direction, parameter units
-        if np.any(np.abs(vt[k] / scale) / s_all[k] > limit):
+        if np.any(noise * np.abs(vt[k] / scale) / s_all[k] > limit):
             keep[k] = False
     basis = np.zeros((p, int(keep.sum())))
     basis[active] = (vt[keep] / scale).T
@@ -266,17 +267,37 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float)
 
 def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0.0,
           max_nfev: int = 200, rtol: float = RTOL, on_worse: str = "warn",
-          monitor=None, tol: float = 1e-12) -> Solution:
+          monitor=None, tol: float = 1e-12, sigma_known: bool = False) -> Solution:
     """The masked least-squares fit from ``start`` over the ``active`` parameters.
 
     ``ridge`` (>= 0) pulls the MDH errors toward the nominal table with one residual
     row each, ``sqrt(ridge) |J_k| e_k`` (relative to each column's own weight).
-    ``monitor(state)`` is called at every improvement (for a history).
+    ``monitor(state)`` is called at every improvement (for a history). The covariance
+    is scaled by the residual's variance factor, no smaller than 1 (the given sigmas)
+    when ``sigma_known`` or when fewer than :data:`MIN_DOF` equations are redundant.
     """
     n = robot.n_joints
     active = np.asarray(active, bool)
     J0 = jacobian(robot, data, start, np.zeros(4 * n + 12))
-    basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol)
+    # with the sigmas given, directions are judged at them; without, a first fit judged by
+    # the singular values alone measures the noise, and the directions are judged at it
+    sol = None
+    for noise in ((1.0,) if sigma_known else (0.0, None)):
+        if noise is None:
+            noise = float(np.sqrt(sol.variance_factor))
+        basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol, noise)
+        if sol is not None and basis.shape[1] == sol.basis.shape[1]:
+            break
+        sol = _solve_in(robot, data, active, start, ridge, max_nfev, tol, sigma_known,
+                        monitor, basis, s, share, J0)
+    if sol.cost > sol.cost_start * (1 + 1e-12):      # cannot happen by construction; checked
+        _worse(on_worse, sol.cost_start, sol.cost, sol.pose_cost)
+    return sol
+
+
+def _solve_in(robot, data, active, start, ridge, max_nfev, tol, sigma_known, monitor, basis, s,
+              share, J0) -> Solution:
+    n = robot.n_joints
     col = np.linalg.norm(J0, axis=0)
     mdh = np.zeros(4 * n + 12, dtype=bool)
     mdh[:4 * n] = True
@@ -317,12 +338,10 @@ def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0
     state = _moved(start, x, n)
     rd = residuals(robot, data, state)
     pose_cost = np.sum(rd * rd, axis=1)
-    if best["cost"] > cost_start * (1 + 1e-12):     # cannot happen by construction; checked
-        _worse(on_worse, cost_start, best["cost"], pose_cost)
     m, r_dim = rd.size, basis.shape[1]
     factor = float(pose_cost.sum() / (m - r_dim)) if m > r_dim else 1.0
-    if m - r_dim < MIN_DOF:          # too few redundant equations to estimate the noise:
-        factor = max(factor, 1.0)    # no smaller than the sigmas given
+    if sigma_known or m - r_dim < MIN_DOF:     # the given sigmas are the floor
+        factor = max(factor, 1.0)
     std = np.full(4 * n + 12, np.nan)
     if r_dim:
         A = jac(z)

@@ -90,7 +90,7 @@ def _history(problem, t0):
     return hist, monitor
 
 
-def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
+def fit_masked(problem, which, rng=None, orientation=None, sigma_position=None,
                sigma_orientation=None, prior="none", ridges=RIDGES, folds=FOLDS, fix=(),
                max_nfev=200, on_worse="warn", tol=1e-12) -> Fit:
     """The one fit with mask ``which`` ("table", "frames", "all"); see :func:`fit_geometric`."""
@@ -100,7 +100,9 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
     max_nfev = check_int(max_nfev, "max_nfev", minimum=1)
     check_choice(on_worse, "on_worse", F.ON_WORSE)
     fixed = F.check_fix(fix, n)
-    data = F.make_data(problem.q, problem.measured, orientation, sigma_position, sigma_orientation)
+    known = sigma_position is not None
+    data = F.make_data(problem.q, problem.measured, orientation,
+                       1.0 if sigma_position is None else sigma_position, sigma_orientation)
     active = F.mask(n, which, orientation is not None, fixed)
     start = F.start_state(robot, data, bool(active[4 * n + 6:4 * n + 9].any()))
     ridge, choice = _ridge(prior), None
@@ -111,6 +113,7 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=1.0,
         ridge = choice.ridge
     hist, monitor = _history(problem, t0)
     sol = F.solve(robot, data, active, start, ridge, max_nfev, on_worse=on_worse, tol=tol,
+                  sigma_known=known,
                   monitor=lambda st: monitor(st.robot(robot)))
     end = sol.state.robot(robot)
     if not hist["train_mse"]:
@@ -137,7 +140,7 @@ def refit(robot, data, ridge: float = 0.0, which: str = "all", max_nfev: int = 5
         return F.solve(robot, data, active, start, ridge, max_nfev).state.robot(robot)
 
 
-def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=1.0, on_worse="warn",
+def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=None, on_worse="warn",
            tol=1e-12) -> Fit:
     """The MDH table errors with the frames held (``method="lm"``): the one fit with
     the "table" mask on positions, trust-region least squares in the subspace the
@@ -148,7 +151,7 @@ def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=1.0, on_worse
     return Fit(fit.errors, fit.history, fit.parameters, info)
 
 
-def fit_geometric(problem, rng=None, orientation=None, sigma_position=1.0,
+def fit_geometric(problem, rng=None, orientation=None, sigma_position=None,
                   sigma_orientation=None, prior="none", ridges=RIDGES, folds=FOLDS, fix=(),
                   max_nfev=200, on_worse="warn", tol=1e-12) -> Fit:
     """MDH errors, base and full tool pose in one weighted fit (``method="geometric"``).
@@ -165,8 +168,10 @@ def fit_geometric(problem, rng=None, orientation=None, sigma_position=1.0,
     orientation : (N, 3, 3) array, optional
         Measured orientations of the probe frame in the measuring frame. Without
         it only positions are fitted and the tool rotation is not estimated.
-    sigma_position : float, (3,) or (N, 3) array
-        Standard deviation of each position value, mm (weights ``1/sigma``).
+    sigma_position : None, float, (3,) or (N, 3) array
+        Standard deviation of each position value, mm (weights ``1/sigma``); the
+        reported standard deviations are no smaller than these sigmas imply. None:
+        unknown, weights of 1/mm and the noise estimated from the residuals.
     sigma_orientation : float, (3,) or (N, 3) array
         Standard deviation of the orientation, rad; required with ``orientation``.
     prior : "none", "cv" or float

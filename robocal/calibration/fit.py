@@ -56,6 +56,10 @@ RTOL = 1e-7
 #: Directions whose standard deviation (at the given sigmas) exceeds this in any angle
 #: (rad) or length (mm) are not fitted: the poses do not determine them.
 LIMIT_RAD, LIMIT_MM = 1e-2, 10.0
+#: The prior of the MDH errors: a real robot's table is within about these of nominal
+#: (1 sigma, rad and mm). One residual row per error, ``x_k / PRIOR * noise``, keeps the
+#: weakly determined directions from wandering; negligible where the poses determine them.
+PRIOR_RAD, PRIOR_MM = 1e-2, 5.0
 #: A parameter with more than this share (of its unit vector, column-scaled) outside
 #: the fitted subspace is reported "undetermined".
 NULL_SHARE = 1e-3
@@ -240,13 +244,22 @@ class Solution:
 
 
 def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
-              noise: float = 1.0):
+              noise: float = 1.0, held=None):
     """The fitted directions of the active columns: basis (p, r) in parameter units,
-    singular values and each parameter's share outside the subspace."""
+    singular values and each parameter's share outside the subspace. With ``held``
+    (a mask of estimated parameters the fit holds), what those parameters could
+    absorb is taken out first: the active directions that move the measurements as
+    a held frame would are not fitted (the frames carry them)."""
     p = len(active)
     Ja = J[:, active]
     scale = np.linalg.norm(Ja, axis=0)
     scale = np.where(scale > 1e-300, scale, 1.0)
+    if held is not None and np.any(held):
+        Jh = J[:, held]
+        Jh = Jh / np.where(np.linalg.norm(Jh, axis=0) > 1e-300, np.linalg.norm(Jh, axis=0), 1.0)
+        u, sh, _ = np.linalg.svd(Jh, full_matrices=False)
+        u = u[:, sh > 1e-9 * max(sh.max(initial=0.0), 1e-300)]
+        Ja = Ja - u @ (u.T @ Ja)
     s_all = np.zeros(int(active.sum()))
     if Ja.size:
         _, s, vt = np.linalg.svd(Ja / scale, full_matrices=True)
@@ -267,9 +280,12 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
 
 def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0.0,
           max_nfev: int = 200, rtol: float = RTOL, on_worse: str = "warn",
-          monitor=None, tol: float = 1e-12, sigma_known: bool = False) -> Solution:
+          monitor=None, tol: float = 1e-12, sigma_known: bool = False,
+          held=None) -> Solution:
     """The masked least-squares fit from ``start`` over the ``active`` parameters.
 
+    ``held`` (a mask) names estimated parameters the fit holds: directions they could
+    absorb are not fitted (see :func:`_subspace`).
     ``ridge`` (>= 0) pulls the MDH errors toward the nominal table with one residual
     row each, ``sqrt(ridge) |J_k| e_k`` (relative to each column's own weight).
     ``monitor(state)`` is called at every improvement (for a history). The covariance
@@ -285,23 +301,25 @@ def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0
     for noise in ((1.0,) if sigma_known else (0.0, None)):
         if noise is None:
             noise = float(np.sqrt(sol.variance_factor))
-        basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol, noise)
+        basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol, noise, held)
         if sol is not None and basis.shape[1] == sol.basis.shape[1]:
             break
+        prior = np.zeros(4 * n + 12)
+        prior[:4 * n] = noise / np.where(_is_angle(n)[:4 * n], PRIOR_RAD, PRIOR_MM)
         sol = _solve_in(robot, data, active, start, ridge, max_nfev, tol, sigma_known,
-                        monitor, basis, s, share, J0)
+                        monitor, basis, s, share, J0, np.where(active, prior, 0.0))
     if sol.cost > sol.cost_start * (1 + 1e-12):      # cannot happen by construction; checked
         _worse(on_worse, sol.cost_start, sol.cost, sol.pose_cost)
     return sol
 
 
 def _solve_in(robot, data, active, start, ridge, max_nfev, tol, sigma_known, monitor, basis, s,
-              share, J0) -> Solution:
+              share, J0, prior) -> Solution:
     n = robot.n_joints
     col = np.linalg.norm(J0, axis=0)
     mdh = np.zeros(4 * n + 12, dtype=bool)
     mdh[:4 * n] = True
-    w_ridge = np.sqrt(ridge) * np.where(mdh & active, col, 0.0)
+    w_ridge = np.sqrt(ridge * np.where(mdh & active, col, 0.0) ** 2 + prior ** 2)
     ridge_rows = np.flatnonzero(w_ridge > 0)
     best = {"cost": np.inf, "z": None}
     hist = {"cost": [], "seconds": []}

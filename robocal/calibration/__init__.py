@@ -3,6 +3,7 @@ identifiability, compensation of commands, reports and saved results.
 """
 from .compensation import CompensationWarning, compensate
 from .core import METHODS, calibrate, check_options, make_problem
+from .fit import WorseFitError, WorseFitWarning, parameter_names
 from .frames import (
                      FrameFit,
                      RegistrationWarning,
@@ -13,7 +14,6 @@ from .frames import (
                      kabsch,
                      probe_positions,
 )
-from .fit import WorseFitError, WorseFitWarning, parameter_names
 from .geometric import (
                      IdentifiedParameters,
                      RidgeChoice,

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..kinematics.serial import SerialRobot, check_joints
-from .fit import make_data
+from .fit import TRIM, make_data, trimmed_mean
 from .geometric import fit_geometric, refit
 from .hybrid import HYBRID_CONFIG
 from .joint_maps import JointMap, JointRangeWarning, fit_joint_map
@@ -51,7 +51,8 @@ class HarmonicsChoice:
         Chosen (0: no map).
     candidates : (K,) int array
     cv_mse : (K,) array
-        Held-out position MSE of each candidate over the training poses, mm^2.
+        Held-out score of each candidate over the training poses, mm^2: the trimmed
+        mean of the poses' squared errors (:func:`robocal.calibration.fit.trimmed_mean`).
     best : int
         The candidate with the smallest ``cv_mse``.
     significant : bool
@@ -81,7 +82,7 @@ class NetworkChoice:
         The chosen hidden layers (None: no network).
     candidates : tuple of tuples
     holdout_mse : (K + 1,) array
-        Position MSE on the held-out fold, mm^2: no network first, then each
+        Trimmed position MSE on the held-out fold, mm^2: no network first, then each
         candidate (trained on the other folds).
     significant : bool
         Whether the best candidate beats no network by more than 2 standard
@@ -237,17 +238,20 @@ def choose_harmonics(robot, data, ridge, candidates=HARMONIC_CANDIDATES, folds=5
                     warnings.simplefilter("ignore", JointRangeWarning)
                     p = jm.predict(end, data.q[held])
             sq[held, k] = np.sum((p - data.position[held]) ** 2, axis=1)
-    cv = sq.mean(axis=0)
+    cv = trimmed_mean(sq, axis=0)
     best = int(np.argmin(cv))
-    diff = sq[:, 0] - sq[:, best]
-    significant = bool(best != 0 and diff.mean() > 2.0 * diff.std(ddof=1) / np.sqrt(N))
+    significant = bool(best != 0 and _paired_better(sq[:, 0], sq[:, best]))
     h = int(cand[best]) if significant else 0
     return HarmonicsChoice(h, cand, cv, int(cand[best]), significant, folds, sq)
 
 
 def _paired_better(sq_base, sq_new) -> bool:
-    """Whether ``sq_new`` is below ``sq_base`` by more than 2 standard errors (paired)."""
+    """Whether ``sq_new`` is below ``sq_base`` by more than 2 standard errors (paired), the
+    poses with the largest differences either way left out (:data:`robocal.calibration.fit.TRIM`):
+    one outlier pose cannot make a candidate win."""
     diff = np.asarray(sq_base) - np.asarray(sq_new)
+    drop = max(1, int(TRIM * len(diff))) if len(diff) > 3 else 0
+    diff = diff[np.argsort(np.abs(diff))][:len(diff) - drop]
     return bool(len(diff) > 1 and diff.mean() > 2.0 * diff.std(ddof=1) / np.sqrt(len(diff)))
 
 
@@ -286,7 +290,7 @@ def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATE
                      hidden=hidden, **nn_options)
         p = base + net.predict(data.q[held]) - end.fk(data.q[held])[:, :3, 3]
         sq.append(np.sum((p - data.position[held]) ** 2, axis=1))
-    mse = np.array([s.mean() for s in sq])
+    mse = trimmed_mean(np.array(sq), axis=1)
     best = int(np.argmin(mse[1:])) + 1
     significant = _paired_better(sq[0], sq[best])
     return NetworkChoice(cands[best - 1] if significant else None, cands, mse, significant, held)

@@ -6,6 +6,7 @@ Units: millimetres and radians. Euler convention (fixed axes X-Y-Z):
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .._validate import check_array
 
@@ -37,12 +38,9 @@ def rpy_to_rotation(rpy) -> np.ndarray:
            [0., 0., 1.]])
     """
     rpy = check_array(rpy, "rpy", (..., 3), what="(roll, pitch, yaw)", unit="rad")
-    cr, cp, cy = np.cos(rpy[..., 0]), np.cos(rpy[..., 1]), np.cos(rpy[..., 2])
-    sr, sp, sy = np.sin(rpy[..., 0]), np.sin(rpy[..., 1]), np.sin(rpy[..., 2])
-    rows = [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr]]
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    flat = rpy.reshape(-1, 3)
+    R = Rotation.from_euler("xyz", flat).as_matrix() if len(flat) else np.zeros((0, 3, 3))
+    return R.reshape(rpy.shape[:-1] + (3, 3))
 
 
 def pose_to_xyzrpy(T) -> np.ndarray:
@@ -83,7 +81,7 @@ def skew(v) -> np.ndarray:
 
 
 def rotvec_to_rotation(w) -> np.ndarray:
-    """Rodrigues' formula: rotation vector (3,) rad -> rotation matrix (3, 3).
+    """Rotation vector (3,) rad -> rotation matrix (3, 3).
 
     >>> np.round(rotvec_to_rotation([0.0, 0.0, np.pi / 2]), 12) + 0.0
     array([[ 0., -1.,  0.],
@@ -91,11 +89,7 @@ def rotvec_to_rotation(w) -> np.ndarray:
            [ 0.,  0.,  1.]])
     """
     w = check_array(w, "w", (3,), what="a rotation vector", unit="rad")
-    th = np.linalg.norm(w)
-    K = skew(w)
-    if th < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + np.sin(th) / th * K + (1 - np.cos(th)) / th ** 2 * K @ K
+    return Rotation.from_rotvec(w).as_matrix()
 
 
 def right_jacobian(w) -> np.ndarray:

@@ -206,7 +206,9 @@ CASES = {
     # few poses (issue 11): geometry from full poses, the CV hybrid, what poses determine
     "fit_geometric": [("sigma_position", lambda: robocal.calibration.fit_geometric(_problem(),
                                                                         sigma_position=-1.0)),
-                      ("iterations", lambda: robocal.calibration.fit_geometric(_problem(), iterations="many"))],
+                      ("max_nfev", lambda: robocal.calibration.fit_geometric(_problem(), max_nfev="many")),
+                      ("fix", lambda: robocal.calibration.fit_geometric(_problem(), fix=["dq1"]))],
+    "parameter_names": [("n_joints", lambda: robocal.calibration.parameter_names(-1))],
     "fit_hybrid_cv": [("harmonics", lambda: robocal.calibration.fit_hybrid_cv(_problem(), harmonics=[-2])),
                       ("folds", lambda: robocal.calibration.fit_hybrid_cv(_problem(), folds=1))],
     "identified_parameters": [("q", lambda: robocal.calibration.identified_parameters(ROBOT, NAN_Q))],
@@ -356,6 +358,7 @@ EXEMPT = {
     "ArgumentTypeError": "exception type", "CompensationWarning": "warning type",
     "RegistrationWarning": "warning type", "UndeterminedFramesWarning": "warning type",
     "UndeterminedWarning": "warning type", "JointRangeWarning": "warning type",
+    "WorseFitWarning": "warning type", "WorseFitError": "exception type",
     "FileFormatError": "exception type", "TaskError": "exception type (a failed task)",
     # result types of the few-pose fits, the scale-out and the studies
     "DensityStudy": "result type", "PoseDensityStudy": "result type",

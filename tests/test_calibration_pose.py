@@ -44,7 +44,8 @@ def test_weighted_pose_fit_recovers_errors_and_frames():
     qt = robocal.sample_joints(r, 200, rng=9, box=np.tile([-2.5, 2.5], (6, 1)))
     Et, Ef = true.fk(qt), res.robot.fk(qt)
     assert np.abs(Ef[:, :3, 3] - Et[:, :3, 3]).max() < 1e-6          # mm
-    assert np.abs(Ef[:, :3, :3] - Et[:, :3, :3]).max() < 1e-9        # the tool rotation too
+    # the tool rotation too (to second order: what the poses do not determine stays at nominal)
+    assert np.abs(Ef[:, :3, :3] - Et[:, :3, :3]).max() < 1e-8
     ident = res.info["identified"]
     fully = ident.resolution[:24] > 1 - 1e-6                         # in no redundancy
     assert fully.sum() >= 12

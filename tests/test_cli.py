@@ -58,9 +58,9 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
                          "--unit", "deg", "--out", files / "r1", "--frames", "estimate",
                          "--holdout", "0.25", "--seed", "4")
     assert code == 0
-    assert "calibrating KUKA KR 6 R900 sixx with lm on 75 poses (25 held out)" in err
+    assert "calibrating KUKA KR 6 R900 sixx with geometric on 75 poses (25 held out)" in err
     res = robocal.load_result(files / "r1.json")
-    assert isinstance(res, robocal.CalibrationResult) and res.method == "lm"
+    assert isinstance(res, robocal.CalibrationResult) and res.method == "geometric"
     summary = json.loads((files / "r1.json").read_text())["summary"]["data"]
     assert len(summary["holdout_rows"]) == 25 and summary["frames"] == "estimate"
     # the printed numbers are the result's errors on the rows it names
@@ -72,9 +72,10 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
                                rtol=1e-3, atol=1e-4)
     assert got[1] < 0.2                                          # mm, after calibration
     assert stats_line(out, "nominal, holdout")[1] > 0.5          # mm, before
-    # identified parameters with uncertainties, and the estimated frames
+    # identified parameters with uncertainties, and the jointly fitted frames (the base
+    # translation is redundant with the first joint's errors: undetermined on its own)
     assert re.search(r"dtheta2 +[-+]\d\.\d+e[-+]\d+ \+- \d\.\d+e[-+]\d+ rad", out)
-    assert re.search(r"base_x +\+2\.49\d+e\+03 \+- ", out)
+    assert re.search(r"base_x +\+2\.49\d+e\+03 mm  undetermined", out)
     assert "warnings:" not in out
     assert f"wrote {files / 'r1.json'}" in out
 

@@ -100,7 +100,7 @@ def test_calibrate_repeats_with_the_seed(method):
 #: methods whose seed only assigns poses to cross-validation folds: the selection records
 #: (held-out errors per candidate) must follow the seed, the prediction may not change
 SELECTIONS = {
-    "geometric": dict(folds=4),
+    "geometric": dict(folds=4, prior="cv"),
     "hybrid_cv": dict(harmonics=[2], folds=4, networks=((4,),), epochs=3),
 }
 

@@ -86,6 +86,7 @@ def parameter_names(n_joints: int) -> tuple:
     >>> parameter_names(2)[:5], len(parameter_names(6))
     (('dalpha1', 'da1', 'dtheta1', 'dd1', 'dalpha2'), 36)
     """
+    n_joints = check_int(n_joints, "n_joints", minimum=1)
     return tuple(error_names(n_joints)) + FRAME_PARAMETER_NAMES
 
 

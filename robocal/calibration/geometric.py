@@ -91,7 +91,7 @@ def _history(problem, t0):
 
 
 def fit_masked(problem, which, rng=None, orientation=None, sigma_position=None,
-               sigma_orientation=None, prior="none", ridges=RIDGES, folds=FOLDS, fix=(),
+               sigma_orientation=None, prior="none", ridges=None, folds=None, fix=(),
                max_nfev=200, on_worse="warn", tol=1e-12) -> Fit:
     """The one fit with mask ``which`` ("table", "frames", "all"); see :func:`fit_geometric`."""
     t0 = time.perf_counter()
@@ -106,9 +106,13 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=None,
     active = F.mask(n, which, orientation is not None, fixed)
     start = F.start_state(robot, data, bool(active[4 * n + 6:4 * n + 9].any()))
     ridge, choice = _ridge(prior), None
+    if ridge is not None and (folds is not None or ridges is not None):
+        raise ValueError(f"folds, ridges: they choose the ridge by cross-validation, with "
+                         f"prior='cv'; got prior={prior!r}")
     if ridge is None:
-        folds = check_int(folds, "folds", minimum=2)
-        choice = F.choose_ridge(robot, data, active, start, ridges, folds,
+        folds = check_int(FOLDS if folds is None else folds, "folds", minimum=2)
+        choice = F.choose_ridge(robot, data, active, start,
+                                RIDGES if ridges is None else ridges, folds,
                                 0 if rng is None else rng)
         ridge = choice.ridge
     hist, monitor = _history(problem, t0)
@@ -155,7 +159,7 @@ def fit_lm(problem, rng=None, max_nfev=200, fix=(), sigma_position=None, on_wors
 
 
 def fit_geometric(problem, rng=None, orientation=None, sigma_position=None,
-                  sigma_orientation=None, prior="none", ridges=RIDGES, folds=FOLDS, fix=(),
+                  sigma_orientation=None, prior="none", ridges=None, folds=None, fix=(),
                   max_nfev=200, on_worse="warn", tol=1e-12) -> Fit:
     """MDH errors, base and full tool pose in one weighted fit (``method="geometric"``).
 

@@ -296,7 +296,7 @@ def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATE
     return NetworkChoice(cands[best - 1] if significant else None, cands, mse, significant, held)
 
 
-def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=1.0,
+def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=None,
                   sigma_orientation=None, prior="cv", harmonics=HARMONIC_CANDIDATES,
                   folds=5, map_ridge=MAP_RIDGE, networks=NETWORK_CANDIDATES, epochs=None,
                   **geometric) -> MappedCalibrationResult:
@@ -349,7 +349,8 @@ def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=1.0,
     seed = 0 if rng is None else rng
     geo = fit_geometric(problem, seed, orientation, sigma_position, sigma_orientation, prior,
                         **geometric)
-    data = make_data(problem.q, problem.measured, orientation, sigma_position, sigma_orientation)
+    data = make_data(problem.q, problem.measured, orientation,
+                     1.0 if sigma_position is None else sigma_position, sigma_orientation)
     choice = choose_harmonics(problem.robot, data, geo.info["ridge"], harmonics, folds, seed,
                               map_ridge)
     jmap = None

@@ -24,7 +24,7 @@ import pytest
 import robocal
 from robocal.calibration import persistence
 from robocal.calibration.frames import _with_frames
-from robocal.calibration.hybrid import reregister_base
+from robocal.calibration.registration import reregister_base
 from robocal.kinematics.jacobians import joint_jacobian
 
 ROBOT = robocal.ur10()

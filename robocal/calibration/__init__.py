@@ -21,7 +21,7 @@ from .geometric import (
                      fit_lm,
                      identified_parameters,
 )
-from .hybrid import HYBRID_CONFIG, HybridCalibrationResult, fit_hybrid, reregister_base
+from .hybrid import HYBRID_CONFIG, HybridCalibrationResult, fit_hybrid
 from .hybrid_cv import HarmonicsChoice, MappedCalibrationResult, NetworkChoice, fit_hybrid_cv
 from .identification import Identifiability, identifiability, observability, select_poses
 from .joint_maps import (
@@ -43,7 +43,7 @@ from .nonparametric import (
 )
 from .persistence import load_result, save_result
 from .problem import Fit, Problem, fit_de, fit_ga, mse_mm2
-from .registration import reregister_frames
+from .registration import reregister_base, reregister_frames
 from .report import AccuracyReport, accuracy_report
 from .results import CalibrationResult, UndeterminedWarning, position_errors
 

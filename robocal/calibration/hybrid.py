@@ -11,9 +11,8 @@ frame, with ``P_map(q) = P_LM(q + dq(q))``. The network inputs default to
 sin/cos of the joints that move the flange (``inputs="joints"``), the best of
 the feature sets on the real UR10.
 
-:func:`reregister_base` moves a finished calibration into a new measurement
-frame (a tracker that stands elsewhere) from a few points: the identified
-geometry and network are kept, only a rigid transform is fitted.
+:func:`robocal.calibration.reregister_base` (in :mod:`robocal.calibration.registration`)
+moves a finished calibration into a new measurement frame.
 Units: millimetres and radians; MSE in mm^2.
 """
 from __future__ import annotations
@@ -27,7 +26,6 @@ import numpy as np
 from ..kinematics.serial import SerialRobot, check_joints
 from ..nn.mlp import NetworkConfig
 from .compensation import compensate
-from .frames import apply_frames, check_registration, check_registration_fit, kabsch
 from .geometric import fit_lm
 from .joint_maps import RIDGE, JointMap, fit_joint_map, select_harmonics
 from .nonparametric import NNCalibrationResult, fit_nn
@@ -220,59 +218,3 @@ def fit_hybrid(problem: Problem, rng=None, inputs="joints", config=None, num_thr
                                      jmap, np.eye(4), history, time.perf_counter() - t0, info)
     return dataclasses.replace(result, info={
         **info, "train_mse": _mse_mm2(result.predict(problem.q), problem.measured)})
-
-
-def reregister_base(result, q, measured):
-    """Move a calibration into a new measurement frame from a few measured points.
-
-    A rigid transform ``T`` (Kabsch) maps the result's predictions at ``q``
-    onto ``measured``; the identified geometry (and network) are kept. For a
-    :class:`HybridCalibrationResult` the network's residual turns with ``T``;
-    for a :class:`robocal.CalibrationResult` the robot's base is ``T @ base``.
-    Either way ``nominal`` moves with it (``T @ nominal.base``), so compensation's
-    default targets are in the new frame too.
-
-    Parameters
-    ----------
-    result : HybridCalibrationResult or CalibrationResult
-    q : (K, n) array
-        Joints of the registration points, rad, K >= 3 not all collinear.
-    measured : (K, 3) array
-        Their measured positions in the new frame, mm.
-
-    Returns
-    -------
-    The same type as ``result``, predicting in the new frame.
-
-    Raises
-    ------
-    ValueError
-        Joints outside the limits (degrees hinted), fewer than 3 points,
-        collinear points, implausible positions (metres, 1e12), and
-        registration points the rigid transform misses by more than
-        :data:`robocal.calibration.frames.REREGISTER_TOL_MM` (``RegistrationWarning``
-        between a tenth of that and it).
-
-    Examples
-    --------
-    >>> from robocal import ur10, calibrate, sample_joints
-    >>> r = ur10(); q = sample_joints(r, 40, rng=0)
-    >>> res = calibrate(r, q, r.fk(q)[:, :3, 3], method="lm")
-    >>> moved = reregister_base(res, q[:3], r.fk(q[:3])[:, :3, 3] + [10.0, 0, 0])
-    >>> bool(np.abs(moved.predict(q) - r.fk(q)[:, :3, 3] - [10.0, 0, 0]).max() < 1e-6)
-    True
-    """
-    if not hasattr(result, "predict") or not hasattr(result, "robot"):
-        raise ValueError(f"result: expected a calibration result, got {type(result).__name__}")
-    q, m = check_registration(result, q, measured)
-    predicted = result.predict(q)
-    T = kabsch(predicted, m)
-    check_registration_fit(T, predicted, m)
-    robot = apply_frames(result.robot, T, np.zeros(3))
-    moved = {"robot": robot}
-    if isinstance(getattr(result, "nominal", None), SerialRobot) and \
-            "nominal" in {f.name for f in dataclasses.fields(result)}:
-        moved["nominal"] = apply_frames(result.nominal, T, np.zeros(3))
-    if isinstance(result, HybridCalibrationResult):
-        return dataclasses.replace(result, frame=T @ result.frame, **moved)
-    return dataclasses.replace(result, **moved)

@@ -10,13 +10,25 @@ identified (the MDH errors, the joint maps, the network). Units: mm and rad.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from .._validate import check_int
-from ..kinematics.serial import check_joints, check_positions
-from .frames import _jacobian, _unpack, apply_frames, initial_frames, probe_positions
+from ..kinematics.serial import SerialRobot
+from .frames import (
+    FRAME_COND_LIMIT,
+    UndeterminedFramesWarning,
+    _jacobian,
+    _unpack,
+    apply_frames,
+    check_registration,
+    check_registration_fit,
+    initial_frames,
+    kabsch,
+    probe_positions,
+)
 from .hybrid import HybridCalibrationResult
 
 #: The parameters :func:`reregister_frames` fits, in its order.
@@ -87,11 +99,10 @@ def reregister_frames(result, q, measured, max_nfev: int = 100):
     if result.method in ("nn",):
         raise ValueError("result: a pure network has no flange frame to shift the probe in")
     n = result.robot.n_joints
-    q = check_joints(q, n, "q")
-    if q.ndim != 2 or len(q) < 4:
+    q, m = check_registration(result, q, measured)      # limits, shapes, unit (as reregister_base)
+    if len(q) < 4:
         raise ValueError(f"q, measured: expected (K >= 4, {n}) rad and (K, 3) mm, got q of "
                          f"shape {q.shape}")
-    m = check_positions(measured, len(q), "measured", f"positions ({len(q)}, 3) mm like q")
     flange = _flange_poses(result, q)
     base0, tool0 = initial_frames(flange, m)
     R0 = base0[:3, :3]
@@ -104,6 +115,14 @@ def reregister_frames(result, q, measured, max_nfev: int = 100):
                         jac=lambda x: _jacobian(x, R0, flange), method="lm",
                         max_nfev=max_nfev)
     base, shift = _unpack(sol.x, R0)
+    J = sol.jac / np.where(np.linalg.norm(sol.jac, axis=0) > 0, np.linalg.norm(sol.jac, axis=0), 1)
+    s = np.linalg.svd(J, compute_uv=False)
+    if s[-1] <= s[0] / FRAME_COND_LIMIT:
+        warnings.warn(f"q: the {len(q)} registration poses do not determine the base and the "
+                      f"probe shift (condition number {s[0] / max(s[-1], 1e-300):.3g}); vary "
+                      "the flange orientation", UndeterminedFramesWarning, stacklevel=2)
+    predicted = probe_positions(flange, np.eye(4), shift)
+    check_registration_fit(base, predicted, m)          # the same limit as reregister_base
     rms = float(np.sqrt(np.mean(np.sum(sol.fun.reshape(-1, 3) ** 2, axis=1))))
     reg = {"base": base, "tool_shift": shift, "rms": rms, "n": int(len(q)),
            "parameters": REGISTRATION_PARAMETERS}
@@ -118,3 +137,59 @@ def reregister_frames(result, q, measured, max_nfev: int = 100):
     return dataclasses.replace(result, robot=apply_frames(result.robot, base, shift),
                                nominal=apply_frames(result.nominal, base, shift),
                                info={**result.info, "registration": reg})
+
+
+def reregister_base(result, q, measured):
+    """Move a calibration into a new measurement frame from a few measured points.
+
+    A rigid transform ``T`` (Kabsch) maps the result's predictions at ``q``
+    onto ``measured``; the identified geometry (and network) are kept. For a
+    :class:`HybridCalibrationResult` the network's residual turns with ``T``;
+    for a :class:`robocal.CalibrationResult` the robot's base is ``T @ base``.
+    Either way ``nominal`` moves with it (``T @ nominal.base``), so compensation's
+    default targets are in the new frame too.
+
+    Parameters
+    ----------
+    result : HybridCalibrationResult or CalibrationResult
+    q : (K, n) array
+        Joints of the registration points, rad, K >= 3 not all collinear.
+    measured : (K, 3) array
+        Their measured positions in the new frame, mm.
+
+    Returns
+    -------
+    The same type as ``result``, predicting in the new frame.
+
+    Raises
+    ------
+    ValueError
+        Joints outside the limits (degrees hinted), fewer than 3 points,
+        collinear points, implausible positions (metres, 1e12), and
+        registration points the rigid transform misses by more than
+        :data:`robocal.calibration.frames.REREGISTER_TOL_MM` (``RegistrationWarning``
+        between a tenth of that and it).
+
+    Examples
+    --------
+    >>> from robocal import ur10, calibrate, sample_joints
+    >>> r = ur10(); q = sample_joints(r, 40, rng=0)
+    >>> res = calibrate(r, q, r.fk(q)[:, :3, 3], method="lm")
+    >>> moved = reregister_base(res, q[:3], r.fk(q[:3])[:, :3, 3] + [10.0, 0, 0])
+    >>> bool(np.abs(moved.predict(q) - r.fk(q)[:, :3, 3] - [10.0, 0, 0]).max() < 1e-6)
+    True
+    """
+    if not hasattr(result, "predict") or not hasattr(result, "robot"):
+        raise ValueError(f"result: expected a calibration result, got {type(result).__name__}")
+    q, m = check_registration(result, q, measured)
+    predicted = result.predict(q)
+    T = kabsch(predicted, m)
+    check_registration_fit(T, predicted, m)
+    robot = apply_frames(result.robot, T, np.zeros(3))
+    moved = {"robot": robot}
+    if isinstance(getattr(result, "nominal", None), SerialRobot) and \
+            "nominal" in {f.name for f in dataclasses.fields(result)}:
+        moved["nominal"] = apply_frames(result.nominal, T, np.zeros(3))
+    if isinstance(result, HybridCalibrationResult):
+        return dataclasses.replace(result, frame=T @ result.frame, **moved)
+    return dataclasses.replace(result, **moved)

@@ -216,21 +216,33 @@ def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None =
             if callback is not None:
                 callback(i, r)
         return results
-    futures = [executor.submit(_call, fn, tuple(args), num_threads) for args in tasks]
+    futures = []
+    for i, args in enumerate(tasks):
+        try:
+            futures.append(executor.submit(_call, fn, tuple(args), num_threads))
+        except Exception as exc:        # a closed pool, a client that lost its scheduler
+            _cancel(futures)
+            raise TaskError(f"executor: submitting {names[i]} (of {n}) raised "
+                            f"{type(exc).__name__}: {exc}; nothing was computed by it",
+                            i, names[i], []) from exc
     for i, fut in enumerate(futures):
         try:
             r = fut.result()
         except Exception as exc:
-            for rest in futures[i + 1:]:
-                try:
-                    rest.cancel()
-                except Exception:   # a future that cannot be cancelled just finishes
-                    pass
+            _cancel(futures[i + 1:])
             raise _fail(exc, i, names[i], n, results) from exc
         results.append(r)
         if callback is not None:
             callback(i, r)
     return results
+
+
+def _cancel(futures) -> None:
+    for f in futures:
+        try:
+            f.cancel()
+        except Exception:   # a future that cannot be cancelled just finishes
+            pass
 
 
 def sweep(fn, params, *, args=(), kwargs=None, rng=None, executor=None, names=None,

@@ -201,3 +201,15 @@ def test_pool_and_cluster_tasks_run_in_other_processes(executors, kind):
 def test_a_lambda_on_a_process_pool_gets_the_module_level_hint(executors):
     with pytest.raises(TaskError, match=r"task 0 \(task 1 of 1\) failed: .*define it at module level"):
         run_tasks(lambda v: v, [(1,)], executors["processes"])
+
+
+def test_an_executor_whose_submit_raises_names_the_task():
+    from concurrent.futures import ThreadPoolExecutor
+
+    from robocal.parallel import TaskError, run_tasks
+    pool = ThreadPoolExecutor(1)
+    pool.shutdown()
+    with pytest.raises(TaskError, match=r"^executor: submitting task 0 \(of 2\) raised "
+                                        r"RuntimeError") as info:
+        run_tasks(abs, [(-1,), (-2,)], executor=pool)
+    assert info.value.index == 0 and isinstance(info.value.__cause__, RuntimeError)

@@ -242,7 +242,7 @@ def test_geometric_result_round_trip(tmp_path):
     E = seen.fk(q)
     res = robocal.calibrate(r, q, E[:, :3, 3], method="geometric", base="estimate",
                             tool="estimate", orientation=E[:, :3, :3], sigma_position=0.01,
-                            sigma_orientation=1e-5, folds=4)
+                            sigma_orientation=1e-5, folds=4, prior="cv")
     f = robocal.save_result(res, tmp_path / "geo.json")
     back = robocal.load_result(f)
     assert_same(res, back)

@@ -190,7 +190,7 @@ def make_problem(robot, q, measured, q_val=None, measured_val=None) -> Problem:
 
 #: The method of ``calibrate(method=None)``: the joint frame + table fit when the frames
 #: are estimated, else the table fit.
-DEFAULT_METHOD = {"estimated": "geometric", "otherwise": "lm"}
+DEFAULT_METHOD = MappingProxyType({"estimated": "geometric", "otherwise": "lm"})
 
 
 def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_val=None,

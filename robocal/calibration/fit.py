@@ -263,7 +263,8 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
         Ja = Ja - u @ (u.T @ Ja)
     s_all = np.zeros(int(active.sum()))
     if Ja.size:
-        _, s, vt = np.linalg.svd(Ja / scale, full_matrices=True)
+        # every right singular vector (null ones too), never the (m, m) left factor
+        _, s, vt = np.linalg.svd(Ja / scale, full_matrices=Ja.shape[0] < Ja.shape[1])
         s_all[:len(s)] = s
     else:
         vt = np.zeros((0, 0))

@@ -219,8 +219,8 @@ def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_va
         a network on what they leave, :func:`robocal.calibration.fit_hybrid`, its own
         result type; "geometric": MDH errors, base and full tool pose jointly
         from positions and, with ``orientation=``, orientations, weighted by
-        ``sigma_position`` mm / ``sigma_orientation`` rad, ridge toward the
-        nominal table chosen inside the training poses,
+        ``sigma_position`` mm / ``sigma_orientation`` rad, optionally a ridge
+        toward the nominal table chosen inside the training poses (``prior="cv"``),
         :func:`robocal.calibration.fit_geometric`; "hybrid_cv": "geometric", then joint
         maps and a network only as far as cross-validation inside the training
         poses supports them, :func:`robocal.calibration.fit_hybrid_cv`, its own result type).

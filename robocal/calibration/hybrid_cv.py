@@ -209,7 +209,7 @@ def _candidates(harmonics) -> np.ndarray:
 
 
 def choose_harmonics(robot, data, ridge, candidates=HARMONIC_CANDIDATES, folds=5, rng=0,
-                     map_ridge=MAP_RIDGE, iterations=20) -> HarmonicsChoice:
+                     map_ridge=MAP_RIDGE) -> HarmonicsChoice:
     """k-fold cross-validation of the map's harmonics inside the training poses.
 
     ``robot`` is the robot the geometric stage starts from, ``data`` its
@@ -267,7 +267,7 @@ def _map_problem(problem, robot, jmap, rows):
 
 
 def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATES, folds=5,
-                   rng=0, map_ridge=MAP_RIDGE, iterations=20, **nn_options) -> NetworkChoice:
+                   rng=0, map_ridge=MAP_RIDGE, **nn_options) -> NetworkChoice:
     """Hold out one fold of the training poses; fit geometry and map on the others, train each
     candidate network on what they leave, and compare with no network on the held-out fold."""
     cands = tuple(tuple(int(h) for h in c) for c in candidates)

@@ -94,3 +94,15 @@ def test_bad_input(robot):
         robocal.kinematics.position_jacobian(robot, np.zeros((3, 5)))
     with pytest.raises(ValueError, match="point"):
         robocal.kinematics.position_jacobian(robot, np.zeros((3, 6)), point=(1.0, 2.0))
+
+
+def test_observability_counts_the_zero_singular_values_of_too_few_poses():
+    # 2 poses give 6 equations for 24 parameters: 18 singular values are zero, not missing
+    from robocal.calibration import observability
+    r = robocal.kr6r900()
+    q = robocal.sample_joints(r, 2, rng=0)
+    many = robocal.sample_joints(r, 40, rng=0)
+    free = robocal.identifiability(r, many).free              # 20 identifiable parameters
+    assert observability(r, q, "O3", free=free) == 0.0
+    assert observability(r, q, "condition", free=free) == 0.0
+    assert observability(r, q, "D", free=free) < observability(r, many, "D", free=free)

@@ -223,6 +223,7 @@ def observability(robot: SerialRobot, q, criterion: str = "D", *, free=None, poi
         scale = np.sqrt(np.einsum("nkp,nkp->p", J, J))
     J = (J / np.where(np.asarray(scale) > 0, scale, 1.0)).reshape(-1, J.shape[-1])
     s = np.linalg.svd(J, compute_uv=False)
+    s = np.concatenate([s, np.zeros(J.shape[1] - len(s))])   # 3N < p: the missing ones are 0
     if criterion == "D":
         return float(np.mean(np.log(np.maximum(s, 1e-300) ** 2)))
     if criterion == "O1":

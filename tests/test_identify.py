@@ -106,3 +106,14 @@ def test_observability_counts_the_zero_singular_values_of_too_few_poses():
     assert observability(r, q, "O3", free=free) == 0.0
     assert observability(r, q, "condition", free=free) == 0.0
     assert observability(r, q, "D", free=free) < observability(r, many, "D", free=free)
+
+
+def test_pose_design_names_what_is_wrong():
+    from robocal.calibration import observability, select_poses
+    r = robocal.kr6r900()
+    with pytest.raises(ValueError, match=r"^q: expected at least one pose"):
+        observability(r, np.zeros((0, 6)))
+    with pytest.raises(ValueError, match=r"^robot: expected a SerialRobot"):
+        observability(object(), np.zeros((3, 6)))
+    with pytest.raises(ValueError, match=r"^robot: expected a SerialRobot"):
+        select_poses(object(), np.zeros((3, 6)), 2)

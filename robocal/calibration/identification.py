@@ -178,6 +178,11 @@ def _scaled_jacobian(robot: SerialRobot, q, free, point) -> tuple[np.ndarray, np
     return J / scale, scale
 
 
+def _check_robot(robot) -> None:
+    if not isinstance(robot, SerialRobot):
+        raise ValueError(f"robot: expected a SerialRobot, got {type(robot).__name__}")
+
+
 def observability(robot: SerialRobot, q, criterion: str = "D", *, free=None, point=None,
                   scale=None) -> float:
     """How well the poses ``q`` (N, n) rad determine the identifiable error parameters.
@@ -214,7 +219,11 @@ def observability(robot: SerialRobot, q, criterion: str = "D", *, free=None, poi
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion: unknown value {criterion!r}; valid are {list(CRITERIA)}")
+    _check_robot(robot)
     q = check_joints(q, robot.n_joints)
+    if q.size == 0:
+        raise ValueError(f"q: expected at least one pose (N >= 1, {robot.n_joints}) rad, got "
+                         f"shape {q.shape}")
     J = position_jacobian(robot, q.reshape(-1, robot.n_joints), point)
     if free is None:
         free = identifiability(robot, q.reshape(-1, robot.n_joints), point=point).free
@@ -296,6 +305,7 @@ def select_poses(robot: SerialRobot, candidates, n: int, criterion: str = "D", *
     >>> observability(r, cand[rows]) > observability(r, cand[:20])
     True
     """
+    _check_robot(robot)
     if criterion not in SELECTION_CRITERIA:
         raise ValueError(f"criterion: unknown value {criterion!r} for selection; valid are "
                          f"{list(SELECTION_CRITERIA)}")

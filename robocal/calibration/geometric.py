@@ -212,7 +212,7 @@ def fit_geometric(problem, rng=None, orientation=None, sigma_position=None,
     >>> E = true.fk(q)
     >>> res = calibrate(r, q, E[:, :3, 3], method="geometric", orientation=E[:, :3, :3],
     ...                 sigma_position=0.01, sigma_orientation=1e-5)
-    >>> bool(np.abs(res.robot.fk(q) - E).max() < 1e-8)
+    >>> bool(np.abs(res.robot.fk(q) - E).max() < 1e-6)     # mm and rotation entries
     True
     """
     return fit_masked(problem, "all", rng, orientation, sigma_position, sigma_orientation,

@@ -306,8 +306,6 @@ def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_va
     t0 = time.perf_counter()
     framed, frames = _estimated_frames(robot, q, measured, base, tool)
     problem = make_problem(framed, q, measured, q_val, measured_val)
-    if isinstance(frames, FrameFit):
-        problem = dataclasses.replace(problem, frames_estimated=True)
     if method in TABLE_METHODS:
         _warn_undetermined(problem.robot, problem.q, problem.ident, method)
     if not isinstance(frames, FrameFit) and method != "frames":

@@ -245,22 +245,13 @@ class Solution:
 
 
 def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
-              noise: float = 1.0, held=None):
+              noise: float = 1.0):
     """The fitted directions of the active columns: basis (p, r) in parameter units,
-    singular values and each parameter's share outside the subspace. With ``held``
-    (a mask of estimated parameters the fit holds), what those parameters could
-    absorb is taken out first: the active directions that move the measurements as
-    a held frame would are not fitted (the frames carry them)."""
+    singular values and each parameter's share outside the subspace."""
     p = len(active)
     Ja = J[:, active]
     scale = np.linalg.norm(Ja, axis=0)
     scale = np.where(scale > 1e-300, scale, 1.0)
-    if held is not None and np.any(held):
-        Jh = J[:, held]
-        Jh = Jh / np.where(np.linalg.norm(Jh, axis=0) > 1e-300, np.linalg.norm(Jh, axis=0), 1.0)
-        u, sh, _ = np.linalg.svd(Jh, full_matrices=False)
-        u = u[:, sh > 1e-9 * max(sh.max(initial=0.0), 1e-300)]
-        Ja = Ja - u @ (u.T @ Ja)
     s_all = np.zeros(int(active.sum()))
     if Ja.size:
         # every right singular vector (null ones too), never the (m, m) left factor
@@ -282,12 +273,9 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
 
 def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0.0,
           max_nfev: int = 200, rtol: float = RTOL, on_worse: str = "warn",
-          monitor=None, tol: float = 1e-12, sigma_known: bool = False,
-          held=None) -> Solution:
+          monitor=None, tol: float = 1e-12, sigma_known: bool = False) -> Solution:
     """The masked least-squares fit from ``start`` over the ``active`` parameters.
 
-    ``held`` (a mask) names estimated parameters the fit holds: directions they could
-    absorb are not fitted (see :func:`_subspace`).
     ``ridge`` (>= 0) pulls the MDH errors toward the nominal table with one residual
     row each, ``sqrt(ridge) |J_k| e_k`` (relative to each column's own weight).
     ``monitor(state)`` is called at every improvement (for a history). The covariance
@@ -303,7 +291,7 @@ def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0
     for noise in ((1.0,) if sigma_known else (0.0, None)):
         if noise is None:
             noise = float(np.sqrt(sol.variance_factor))
-        basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol, noise, held)
+        basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol, noise)
         if sol is not None and basis.shape[1] == sol.basis.shape[1]:
             break
         prior = np.zeros(4 * n + 12)

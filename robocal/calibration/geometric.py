@@ -116,11 +116,8 @@ def fit_masked(problem, which, rng=None, orientation=None, sigma_position=None,
                                 0 if rng is None else rng)
         ridge = choice.ridge
     hist, monitor = _history(problem, t0)
-    held = None
-    if getattr(problem, "frames_estimated", False):      # estimated frames the fit holds
-        held = F.mask(n, "frames", orientation is not None) & ~active
     sol = F.solve(robot, data, active, start, ridge, max_nfev, on_worse=on_worse, tol=tol,
-                  sigma_known=known, held=held,
+                  sigma_known=known,
                   monitor=lambda st: monitor(st.robot(robot)))
     end = sol.state.robot(robot)
     if not hist["train_mse"]:

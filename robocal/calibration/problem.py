@@ -46,9 +46,6 @@ class Problem:
     ident: Identifiability
     q_val: np.ndarray | None = None
     measured_val: np.ndarray | None = None
-    #: the robot's frames were estimated from these poses (a fit that holds them leaves
-    #: to them what they could absorb)
-    frames_estimated: bool = False
 
 
 @dataclass(frozen=True, eq=False)

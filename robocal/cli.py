@@ -135,6 +135,8 @@ def _fit_parameters(result, ident) -> list:
         v = None if np.isnan(values[k]) else float(values[k])
         if status == "determined":
             rows.append((name, v, float(ident.std[k]), unit))
+        elif status == "weak":
+            rows.append((name, v, float(ident.std[k]), f"{unit}  weak"))
         else:
             rows.append((name, v, None, f"{unit}  {status}"))
     fit = info.get("frames")

@@ -48,7 +48,7 @@ def test_every_parameter_is_within_5_sigma_or_undetermined(n, method):
         truth = np.zeros(len(names))
         truth[:24] = e.ravel()
         x = fitted_vector(res)
-        det = np.array([ident.status[nm] == "determined" for nm in names])
+        det = np.array([ident.status[nm] in ("determined", "weak") for nm in names])
         assert det.sum() >= 10
         z = np.abs(x - truth)[det] / ident.std[det]
         assert z.max() < 5.0, (draw, np.asarray(names)[det][np.argmax(z)], z.max())
@@ -70,7 +70,7 @@ def test_clean_poses_with_estimated_frames_stay_physical():
                                 tool="estimate", sigma_position=0.01)
         assert res.method == "geometric"                 # the default with estimated frames
         ident = res.info["identified"]
-        det = np.array([ident.status[nm] == "determined" for nm in ident.names[:24]])
+        det = np.array([ident.status[nm] in ("determined", "weak") for nm in ident.names[:24]])
         z = np.abs(res.errors.ravel() - e.ravel())[det] / ident.std[:24][det]
         assert z.max() < 5.0
         assert np.abs(res.errors).max() < 3 * np.abs(e).max()
@@ -150,7 +150,7 @@ def test_with_orientations_the_tool_rotation_is_determined():
     names = parameter_names(6)
     truth = np.zeros(36)
     truth[:24] = e.ravel()
-    det = np.array([ident.status[nm] == "determined" for nm in names])
+    det = np.array([ident.status[nm] in ("determined", "weak") for nm in names])
     assert det.sum() >= 18
     z = np.abs(fitted_vector(res) - truth)[det] / ident.std[det]
     assert z.max() < 5.0

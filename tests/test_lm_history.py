@@ -20,8 +20,9 @@ def test_simulated_history_ends_at_the_returned_fit(method):
     res = robocal.calibrate(ROBOT, data.q, data.measured_position, method=method)
     assert res.train_mse == pytest.approx(fitted_mse(res, data.q, data.measured_position),
                                           rel=1e-9, abs=1e-20)
-    # the history records improvements only: its last entry is its best
-    assert res.history["train_mse"][-1] <= min(res.history["train_mse"]) * (1 + 1e-9)
+    # the history records improvements of the objective only: its last entry is its best
+    cost = res.history["cost"]
+    assert np.all(np.diff(cost) < 0) and len(cost) == len(res.history["train_mse"])
     assert res.info["cost"] <= res.info["cost_start"]
 
 

@@ -19,10 +19,12 @@ The fit is right by construction:
 
 * **Only what the poses determine moves.** The weighted, column-scaled Jacobian is
   decomposed (SVD) at the start (the nominal table); directions whose singular
-  value is below :data:`RTOL` times the largest, or whose standard deviation
-  exceeds :data:`LIMIT_RAD` / :data:`LIMIT_MM`, are not fitted: the solution stays
+  value is below :data:`RTOL` times the largest are not fitted: the solution stays
   at nominal along them, and every parameter that has a share in them is reported
-  "undetermined" (:class:`~robocal.calibration.IdentifiedParameters`).
+  "undetermined" (:class:`~robocal.calibration.IdentifiedParameters`). A broad
+  prior on the table (:data:`PRIOR_RAD`, :data:`PRIOR_MM`, weighed at the noise)
+  keeps weakly determined directions from wandering; parameters the poses fix only
+  loosely are reported "weak".
 * **The best iterate is returned** (scipy's trust-region ``least_squares`` keeps a
   step only when it lowers the cost); a fit that ends worse than its start warns
   (:class:`WorseFitWarning`) or raises (:class:`WorseFitError`, ``on_worse="raise"``),
@@ -53,8 +55,8 @@ FRAME_PARAMETER_NAMES = ("base_rx", "base_ry", "base_rz", "base_x", "base_y", "b
 #: Directions with a singular value below RTOL times the largest (column-scaled,
 #: weighted Jacobian at the start) are not fitted.
 RTOL = 1e-7
-#: Directions whose standard deviation (at the given sigmas) exceeds this in any angle
-#: (rad) or length (mm) are not fitted: the poses do not determine them.
+#: A determined parameter whose standard deviation exceeds this (rad, mm) is reported
+#: "weak": the poses fix it only loosely, the prior (:data:`PRIOR_RAD`) holds the rest.
 LIMIT_RAD, LIMIT_MM = 1e-2, 10.0
 #: The prior of the MDH errors: a real robot's table is within about these of nominal
 #: (1 sigma, rad and mm). One residual row per error, ``x_k / PRIOR * noise``, keeps the
@@ -244,8 +246,7 @@ class Solution:
     pose_cost: np.ndarray      # (N,) squared weighted residual of every pose at the end
 
 
-def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
-              noise: float = 1.0):
+def _subspace(J: np.ndarray, active: np.ndarray, rtol: float):
     """The fitted directions of the active columns: basis (p, r) in parameter units,
     singular values and each parameter's share outside the subspace."""
     p = len(active)
@@ -260,10 +261,6 @@ def _subspace(J: np.ndarray, active: np.ndarray, angle: np.ndarray, rtol: float,
     else:
         vt = np.zeros((0, 0))
     keep = s_all > rtol * max(s_all.max(initial=0.0), 1e-300)
-    limit = np.where(angle[active], LIMIT_RAD, LIMIT_MM)
-    for k in np.flatnonzero(keep):     # standard deviation of the direction, parameter units
-        if np.any(noise * np.abs(vt[k] / scale) / s_all[k] > limit):
-            keep[k] = False
     basis = np.zeros((p, int(keep.sum())))
     basis[active] = (vt[keep] / scale).T
     share = np.zeros(p)
@@ -285,19 +282,19 @@ def solve(robot: SerialRobot, data: Data, active, start: State, ridge: float = 0
     n = robot.n_joints
     active = np.asarray(active, bool)
     J0 = jacobian(robot, data, start, np.zeros(4 * n + 12))
-    # with the sigmas given, directions are judged at them; without, a first fit judged by
-    # the singular values alone measures the noise, and the directions are judged at it
+    basis, s, share, _ = _subspace(J0, active, rtol)
+    # the prior is weighed at the noise: the given sigmas, or without them the noise a
+    # first fit without the prior shows
     sol = None
-    for noise in ((1.0,) if sigma_known else (0.0, None)):
+    passes = (1.0,) if sigma_known else (0.0, None)
+    for i, noise in enumerate(passes):
         if noise is None:
             noise = float(np.sqrt(sol.variance_factor))
-        basis, s, share, _ = _subspace(J0, active, _is_angle(n), rtol, noise)
-        if sol is not None and basis.shape[1] == sol.basis.shape[1]:
-            break
         prior = np.zeros(4 * n + 12)
         prior[:4 * n] = noise / np.where(_is_angle(n)[:4 * n], PRIOR_RAD, PRIOR_MM)
         sol = _solve_in(robot, data, active, start, ridge, max_nfev, tol, sigma_known,
-                        monitor, basis, s, share, J0, np.where(active, prior, 0.0))
+                        monitor if i == len(passes) - 1 else None, basis, s, share, J0,
+                        np.where(active, prior, 0.0))
     if sol.cost > sol.cost_start * (1 + 1e-12):      # cannot happen by construction; checked
         _worse(on_worse, sol.cost_start, sol.cost, sol.pose_cost)
     return sol
@@ -413,10 +410,12 @@ def check_fix(fix, n_joints: int) -> tuple:
 
 
 def resolution(sol: Solution, fixed=()) -> dict:
-    """Status of every parameter: "determined", "undetermined" (a share in the
+    """Status of every parameter: "determined", "weak" (determined, with a standard
+    deviation above :data:`LIMIT_RAD` / :data:`LIMIT_MM`), "undetermined" (a share in the
     directions the poses do not determine: held at its start along them), "fixed" or
     "not fitted"."""
     names = parameter_names(len(sol.x) // 4 - 3)
+    limit = np.where(_is_angle(len(names) // 4 - 3), LIMIT_RAD, LIMIT_MM)
     out = {}
     for k, nm in enumerate(names):
         if nm in fixed:
@@ -424,7 +423,8 @@ def resolution(sol: Solution, fixed=()) -> dict:
         elif not sol.active[k]:
             out[nm] = "not fitted"
         else:
-            out[nm] = "undetermined" if sol.share_out[k] > NULL_SHARE else "determined"
+            out[nm] = ("undetermined" if sol.share_out[k] > NULL_SHARE
+                       else "weak" if sol.std[k] > limit[k] else "determined")
     return out
 
 

@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..kinematics.serial import SerialRobot, check_joints
-from .geometric import _data, _end_robot, _gauss_newton, _start, fit_geometric
+from .fit import TRIM, make_data, trimmed_mean
+from .geometric import fit_geometric, refit
 from .hybrid import HYBRID_CONFIG
 from .joint_maps import JointMap, JointRangeWarning, fit_joint_map
 from .nonparametric import MIN_POSES, fit_nn
@@ -50,7 +51,8 @@ class HarmonicsChoice:
         Chosen (0: no map).
     candidates : (K,) int array
     cv_mse : (K,) array
-        Held-out position MSE of each candidate over the training poses, mm^2.
+        Held-out score of each candidate over the training poses, mm^2: the trimmed
+        mean of the poses' squared errors (:func:`robocal.calibration.fit.trimmed_mean`).
     best : int
         The candidate with the smallest ``cv_mse``.
     significant : bool
@@ -80,7 +82,7 @@ class NetworkChoice:
         The chosen hidden layers (None: no network).
     candidates : tuple of tuples
     holdout_mse : (K + 1,) array
-        Position MSE on the held-out fold, mm^2: no network first, then each
+        Trimmed position MSE on the held-out fold, mm^2: no network first, then each
         candidate (trained on the other folds).
     significant : bool
         Whether the best candidate beats no network by more than 2 standard
@@ -207,7 +209,7 @@ def _candidates(harmonics) -> np.ndarray:
 
 
 def choose_harmonics(robot, data, ridge, candidates=HARMONIC_CANDIDATES, folds=5, rng=0,
-                     map_ridge=MAP_RIDGE, iterations=20) -> HarmonicsChoice:
+                     map_ridge=MAP_RIDGE) -> HarmonicsChoice:
     """k-fold cross-validation of the map's harmonics inside the training poses.
 
     ``robot`` is the robot the geometric stage starts from, ``data`` its
@@ -226,8 +228,7 @@ def choose_harmonics(robot, data, ridge, candidates=HARMONIC_CANDIDATES, folds=5
     for f in range(folds):
         fit_rows, held = np.flatnonzero(ids != f), np.flatnonzero(ids == f)
         part = data.rows(fit_rows)
-        state, _ = _gauss_newton(robot, part, _start(robot, part), ridge, iterations)
-        end = _end_robot(robot, state.errors, state.base, state.tool)
+        end = refit(robot, part, ridge)
         for k, h in enumerate(cand):
             if h == 0:
                 p = end.fk(data.q[held])[:, :3, 3]
@@ -237,17 +238,20 @@ def choose_harmonics(robot, data, ridge, candidates=HARMONIC_CANDIDATES, folds=5
                     warnings.simplefilter("ignore", JointRangeWarning)
                     p = jm.predict(end, data.q[held])
             sq[held, k] = np.sum((p - data.position[held]) ** 2, axis=1)
-    cv = sq.mean(axis=0)
+    cv = trimmed_mean(sq, axis=0)
     best = int(np.argmin(cv))
-    diff = sq[:, 0] - sq[:, best]
-    significant = bool(best != 0 and diff.mean() > 2.0 * diff.std(ddof=1) / np.sqrt(N))
+    significant = bool(best != 0 and _paired_better(sq[:, 0], sq[:, best]))
     h = int(cand[best]) if significant else 0
     return HarmonicsChoice(h, cand, cv, int(cand[best]), significant, folds, sq)
 
 
 def _paired_better(sq_base, sq_new) -> bool:
-    """Whether ``sq_new`` is below ``sq_base`` by more than 2 standard errors (paired)."""
+    """Whether ``sq_new`` is below ``sq_base`` by more than 2 standard errors (paired), the
+    poses with the largest differences either way left out (:data:`robocal.calibration.fit.TRIM`):
+    one outlier pose cannot make a candidate win."""
     diff = np.asarray(sq_base) - np.asarray(sq_new)
+    drop = max(1, int(TRIM * len(diff))) if len(diff) > 3 else 0
+    diff = diff[np.argsort(np.abs(diff))][:len(diff) - drop]
     return bool(len(diff) > 1 and diff.mean() > 2.0 * diff.std(ddof=1) / np.sqrt(len(diff)))
 
 
@@ -263,7 +267,7 @@ def _map_problem(problem, robot, jmap, rows):
 
 
 def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATES, folds=5,
-                   rng=0, map_ridge=MAP_RIDGE, iterations=20, **nn_options) -> NetworkChoice:
+                   rng=0, map_ridge=MAP_RIDGE, **nn_options) -> NetworkChoice:
     """Hold out one fold of the training poses; fit geometry and map on the others, train each
     candidate network on what they leave, and compare with no network on the held-out fold."""
     cands = tuple(tuple(int(h) for h in c) for c in candidates)
@@ -274,8 +278,7 @@ def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATE
         return NetworkChoice(None, cands, np.array([np.nan]), False, held)
     part = data.rows(rest)
     robot = problem.robot
-    state, _ = _gauss_newton(robot, part, _start(robot, part), ridge, iterations)
-    end = _end_robot(robot, state.errors, state.base, state.tool)
+    end = refit(robot, part, ridge)
     jmap = _fit_map(end, part.q, part.position, harmonics, map_ridge) if harmonics else None
     with warnings.catch_warnings():       # held-out poses just outside the fold's range
         warnings.simplefilter("ignore", JointRangeWarning)
@@ -287,13 +290,13 @@ def choose_network(problem, data, ridge, harmonics, candidates=NETWORK_CANDIDATE
                      hidden=hidden, **nn_options)
         p = base + net.predict(data.q[held]) - end.fk(data.q[held])[:, :3, 3]
         sq.append(np.sum((p - data.position[held]) ** 2, axis=1))
-    mse = np.array([s.mean() for s in sq])
+    mse = trimmed_mean(np.array(sq), axis=1)
     best = int(np.argmin(mse[1:])) + 1
     significant = _paired_better(sq[0], sq[best])
     return NetworkChoice(cands[best - 1] if significant else None, cands, mse, significant, held)
 
 
-def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=1.0,
+def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=None,
                   sigma_orientation=None, prior="cv", harmonics=HARMONIC_CANDIDATES,
                   folds=5, map_ridge=MAP_RIDGE, networks=NETWORK_CANDIDATES, epochs=None,
                   **geometric) -> MappedCalibrationResult:
@@ -346,7 +349,8 @@ def fit_hybrid_cv(problem, rng=None, orientation=None, sigma_position=1.0,
     seed = 0 if rng is None else rng
     geo = fit_geometric(problem, seed, orientation, sigma_position, sigma_orientation, prior,
                         **geometric)
-    data = _data(problem, orientation, sigma_position, sigma_orientation)
+    data = make_data(problem.q, problem.measured, orientation,
+                     1.0 if sigma_position is None else sigma_position, sigma_orientation)
     choice = choose_harmonics(problem.robot, data, geo.info["ridge"], harmonics, folds, seed,
                               map_ridge)
     jmap = None

@@ -1,7 +1,38 @@
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 # tests/ (nbtools), book/ (the book's own helpers, _support) and benchmarks/ (benchlib, peers)
 for _path in (ROOT / "benchmarks", ROOT / "book", ROOT / "tests"):
     sys.path.insert(0, str(_path))
+
+import nbtools  # noqa: E402
+
+
+def pytest_configure(config):
+    """One folder of executed notebooks for the whole run (nbtools.executed).
+
+    Made on pytest's main process; pytest-xdist's workers inherit its name
+    through the environment, so a notebook executed by one worker serves all.
+    """
+    if os.environ.get("PYTEST_XDIST_WORKER") or os.environ.get(nbtools.CACHE_ENV):
+        return
+    folder = tempfile.mkdtemp(prefix="robocal-notebooks-")
+    os.environ[nbtools.CACHE_ENV] = folder
+    config._robocal_notebook_cache = folder
+
+
+def pytest_unconfigure(config):
+    folder = getattr(config, "_robocal_notebook_cache", None)
+    if folder:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop(nbtools.CACHE_ENV, None)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Browser tests last: their book is built from the notebooks the notebook
+    tests executed, so by then there is little left to execute."""
+    items.sort(key=lambda item: item.get_closest_marker("browser") is not None)

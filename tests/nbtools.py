@@ -7,21 +7,37 @@ Each notebook declares its quick parameters in its own metadata::
 The names are checked against the notebook's ``parameters`` cell, so a typo
 fails instead of silently running at full size. Values a notebook wants the
 tests to check are published with ``myst_nb.glue`` and read back here.
+
+Each notebook executes once per test run: :func:`run_notebook` without
+overrides keeps the executed notebook in a run-wide folder
+(:func:`cache_dir`, shared by pytest-xdist's workers, one file lock per
+notebook), and later callers -- other test modules, the browser test's book
+build (:func:`executed_notebooks`) -- read that run instead of executing again.
+A run with overrides, or :func:`execute_notebook`, always starts a fresh kernel.
 """
 from __future__ import annotations
 
 import ast
 import json
+import os
 import re
+import shutil
+import tempfile
+import traceback
 from pathlib import Path
 
 import nbformat
 import papermill
+from filelock import FileLock, Timeout
 
 ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
 GLUE_PREFIX = "application/papermill.record/"
 CELL_TIMEOUT = 300  # seconds per cell in the quick runs
+#: Environment variable naming the run-wide folder of executed notebooks (set by
+#: tests/conftest.py on pytest's main process, inherited by xdist's workers).
+CACHE_ENV = "ROBOCAL_NOTEBOOK_CACHE"
+_own_cache: list[Path] = []   # this process's folder when no run-wide one was set
 
 
 def notebook_parameters(path: Path) -> dict:
@@ -69,14 +85,95 @@ def glued(nb) -> dict:
     return out
 
 
-def run_notebook(name: str, out_dir: Path, **overrides) -> dict:
-    """Execute ``book/<name>.ipynb`` with its quick parameters; return glued values."""
+def execute_notebook(name: str, out_dir: Path, **overrides) -> dict:
+    """Execute ``book/<name>.ipynb`` in a fresh kernel with its quick parameters
+    (and ``overrides``) into ``out_dir``; return its glued values."""
+    return glued(nbformat.read(_execute(name, Path(out_dir) / f"{name}.ipynb", overrides),
+                               as_version=4))
+
+
+def _execute(name: str, out: Path, overrides: dict) -> Path:
     path = BOOK / f"{name}.ipynb"
     params = {**quick_parameters(path), **overrides}
-    out = Path(out_dir) / path.name
     papermill.execute_notebook(str(path), str(out), parameters=params,
                                cwd=str(BOOK), execution_timeout=CELL_TIMEOUT,
                                progress_bar=False, kernel_name="python3")
+    return out
+
+
+def cache_dir() -> Path:
+    """The run-wide folder of executed notebooks (created on first use)."""
+    given = os.environ.get(CACHE_ENV)
+    if given:
+        folder = Path(given)
+    else:
+        if not _own_cache:
+            _own_cache.append(Path(tempfile.mkdtemp(prefix="robocal-notebooks-")))
+        folder = _own_cache[0]
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def executed(name: str, wait: bool = True) -> Path | None:
+    """``book/<name>.ipynb`` executed with its quick parameters, once per test run.
+
+    The first caller executes it into :func:`cache_dir` (holding the notebook's
+    file lock meanwhile); every later caller, in any xdist worker, gets that file.
+    A failed execution is recorded, and later callers raise with its message
+    instead of executing again. With ``wait=False``, returns None at once when
+    another process holds the lock (it is executing the notebook now).
+    """
+    folder = cache_dir()
+    out, failed = folder / f"{name}.ipynb", folder / f"{name}.failed"
+    lock = FileLock(str(folder / f"{name}.lock"))
+    try:
+        lock.acquire(timeout=-1 if wait else 0)
+    except Timeout:
+        return None
+    try:
+        if failed.exists():
+            raise RuntimeError(f"{name}.ipynb failed earlier in this test run:\n"
+                               + failed.read_text(encoding="utf-8"))
+        if not out.exists():
+            partial = folder / f"{name}.partial.ipynb"
+            try:
+                _execute(name, partial, {})
+            except BaseException:
+                failed.write_text(traceback.format_exc()[-20000:], encoding="utf-8")
+                raise
+            partial.replace(out)   # complete or absent, never half written
+        return out
+    finally:
+        lock.release()
+
+
+def executed_notebooks(names) -> Path:
+    """Make sure every notebook of ``names`` is in :func:`cache_dir`; return the folder.
+
+    Notebooks another worker is executing now are waited for last, so two
+    workers never execute the same notebook and neither idles while work is left.
+    """
+    pending = list(names)
+    while pending:
+        left = [n for n in pending if executed(n, wait=False) is None]
+        if left and len(left) == len(pending):   # all taken by others: wait for one
+            executed(left[0])
+            left = left[1:]
+        pending = left
+    return cache_dir()
+
+
+def run_notebook(name: str, out_dir: Path, **overrides) -> dict:
+    """Glued values of ``book/<name>.ipynb`` run with its quick parameters.
+
+    Without ``overrides`` this is the test run's one execution of the notebook
+    (:func:`executed`), copied into ``out_dir``; with them, a fresh execution
+    into ``out_dir`` (:func:`execute_notebook`).
+    """
+    if overrides:
+        return execute_notebook(name, out_dir, **overrides)
+    out = Path(out_dir) / f"{name}.ipynb"
+    shutil.copyfile(executed(name), out)
     return glued(nbformat.read(out, as_version=4))
 
 

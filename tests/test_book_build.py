@@ -166,3 +166,56 @@ def test_add_downloads_puts_executed_notebooks_and_the_source_archive(tmp_path):
 def test_source_archive_names_a_folder_without_git(tmp_path):
     with pytest.raises(SystemExit, match="source archive: cannot list the tracked files"):
         build_book.source_archive(tmp_path / "nowhere", tmp_path / "a.zip")
+
+
+def _executed_tiny(src: Path, out: Path, parameters: dict) -> Path:
+    """``src``'s tiny notebook run by papermill with ``parameters`` into ``out``."""
+    import papermill
+
+    out.mkdir(parents=True, exist_ok=True)
+    done = out / "00_tiny.ipynb"
+    papermill.execute_notebook(str(src / "book" / "00_tiny.ipynb"), str(done),
+                               parameters=parameters, kernel_name="python3",
+                               progress_bar=False, log_output=False)
+    return done
+
+
+def test_use_executed_puts_the_runs_in_place_with_execution_off(tmp_path):
+    _tiny_book(tmp_path / "src", {"n": 3, "name": "quick"})
+    done = _executed_tiny(tmp_path / "src", tmp_path / "runs", {"n": 3, "name": "quick"})
+    build_book.stage_quick(tmp_path / "src", tmp_path / "stage")
+    assert build_book.use_executed(tmp_path / "stage", tmp_path / "runs") == ["book/00_tiny.ipynb"]
+    config = yaml.safe_load((tmp_path / "stage" / "_config.yml").read_text())
+    assert config["execute"]["execute_notebooks"] == "off"
+    staged = tmp_path / "stage" / "book" / "00_tiny.ipynb"
+    assert staged.read_bytes() == done.read_bytes()
+    outputs = [o for c in nbformat.read(staged, as_version=4).cells if c.cell_type == "code"
+               for o in c.get("outputs", [])]
+    assert any("3 quick" in o.get("text", "") for o in outputs)
+
+
+@pytest.mark.parametrize("spoil, message", [
+    ("missing", "no executed 00_tiny.ipynb"),
+    ("parameters", "parameters"),
+    ("cells", "cells differ"),
+    ("outputs", "no cell has outputs"),
+])
+def test_use_executed_refuses_a_run_that_is_not_the_quick_one(tmp_path, spoil, message):
+    _tiny_book(tmp_path / "src", {"n": 3, "name": "quick"})
+    done = _executed_tiny(tmp_path / "src", tmp_path / "runs",
+                          {"n": 4, "name": "quick"} if spoil == "parameters"
+                          else {"n": 3, "name": "quick"})
+    if spoil == "missing":
+        done.unlink()
+    nb = nbformat.read(done, as_version=4) if done.exists() else None
+    if spoil == "cells":
+        nb.cells[-1].source = "print('edited')"
+    if spoil == "outputs":
+        for cell in nb.cells:
+            if cell.cell_type == "code":
+                cell.outputs = []
+    if nb is not None:
+        nbformat.write(nb, done)
+    build_book.stage_quick(tmp_path / "src", tmp_path / "stage")
+    with pytest.raises(SystemExit, match=message):
+        build_book.use_executed(tmp_path / "stage", tmp_path / "runs")

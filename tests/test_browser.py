@@ -1,8 +1,10 @@
 """The built book works in a real browser, offline.
 
-The module builds the book once with the notebooks' quick parameters
-(``tools/build_book.py --quick --out TMP``), serves it on 127.0.0.1 and opens
-every HTML page in headless Chromium (Debian's ``/usr/bin/chromium`` through
+The module builds the quick book once from the test run's executed notebooks
+(``tools/build_book.py --executed DIR --out TMP``, execution off: each notebook
+runs once per test run, see tests/nbtools.py; the ones no notebook test has run
+yet are executed here), serves it on 127.0.0.1 and opens every HTML page in
+headless Chromium (Debian's ``/usr/bin/chromium`` through
 playwright's Python API; playwright's own browser download is never used).
 
 A page fails on: an uncaught JavaScript exception, a console error, a failed
@@ -49,6 +51,7 @@ import zipfile
 from pathlib import Path
 from urllib.parse import urlsplit
 
+import nbtools
 import pytest
 import yaml
 
@@ -61,8 +64,8 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
                  "--disable-component-update", "--disable-sync"]
 HOST = "127.0.0.1"
 PAGE_TIMEOUT_MS = 60_000
-#: The quick build is killed after this long (below dev.py's pytest --timeout, so the
-#: build and its kernel do not outlive a hung test).
+#: The build (from executed notebooks) is killed after this long (so that a hung
+#: build does not outlive dev.py's pytest --timeout).
 BUILD_TIMEOUT_S = 1000
 #: Console errors that are not the book's fault (substring match). Empty so far:
 #: add an entry only with a comment saying why it is harmless.
@@ -259,6 +262,9 @@ def _build_quick(out: Path) -> Path:
     cmd = [sys.executable, str(ROOT / "tools" / "build_book.py"), "--quick", "--out", str(out)]
     if os.environ.get("ROBOCAL_BOOK_ROOT"):
         cmd += ["--root", os.environ["ROBOCAL_BOOK_ROOT"]]
+    else:   # the notebooks as the notebook tests ran them (or run now, once)
+        names = sorted(p.stem for p in nbtools.BOOK.glob("*.ipynb"))
+        cmd += ["--executed", str(nbtools.executed_notebooks(names))]
     # own process group: on a timeout the build, jupyter-book and its kernel all go
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, stdin=subprocess.DEVNULL, start_new_session=True)

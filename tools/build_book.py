@@ -22,6 +22,13 @@ the build's ``jupyter_execute`` folder instead of the output-free source, and
 ``_static/robocal-source.zip`` holds the repository's tracked files as they are
 in the working tree (the intro page links it).
 
+``--executed DIR`` builds the quick book from notebooks already executed with
+their quick parameters (``DIR/<name>.ipynb``, papermill's output, as the test
+suite's notebook runs leave them, see tests/nbtools.py) with execution off:
+the same pages without running any notebook twice. Each executed notebook
+must hold exactly its source's cells (plus papermill's injected parameters)
+run with the notebook's quick parameters, or the build stops naming it.
+
 ``--root`` builds another book folder (one with its own _config.yml and
 _toc.yml, e.g. a scratch copy used to check the build machinery).
 """
@@ -113,6 +120,61 @@ def stage_quick(root: Path, stage: Path) -> list[str]:
     return injected
 
 
+def use_executed(stage: Path, executed: Path) -> list[str]:
+    """Replace each notebook of the staged book by its executed copy in ``executed``.
+
+    Turns execution off in the staged ``_config.yml``. Raises ``SystemExit``
+    naming the notebook when a copy is missing, holds other cells than its
+    source, was run with other parameters than the quick ones, or has no outputs.
+    Returns the replaced notebooks (relative paths).
+    """
+    import yaml
+
+    config = stage / "_config.yml"
+    data = yaml.safe_load(config.read_text(encoding="utf-8")) or {}
+    data.setdefault("execute", {})["execute_notebooks"] = "off"
+    config.write_text(yaml.safe_dump(data, sort_keys=False, allow_unicode=True),
+                      encoding="utf-8")
+    replaced = []
+    for nb in sorted(stage.rglob("*.ipynb")):
+        rel = nb.relative_to(stage).as_posix()
+        done = executed / nb.name
+        if not done.is_file():
+            raise SystemExit(f"--executed: no executed {nb.name} in {executed} (for {rel})")
+        problem = executed_mismatch(nb, done)
+        if problem:
+            raise SystemExit(f"--executed: {done} is not {rel} run with its quick "
+                             f"parameters: {problem}")
+        shutil.copyfile(done, nb)
+        replaced.append(rel)
+    return replaced
+
+
+def executed_mismatch(source: Path, done: Path) -> str | None:
+    """Why ``done`` is not ``source`` executed by papermill with its quick parameters
+    (None when it is): other cells, other parameters, or no outputs."""
+    src = json.loads(source.read_text(encoding="utf-8"))
+    run = json.loads(done.read_text(encoding="utf-8"))
+
+    def text(cell):
+        return "".join(cell.get("source", ""))
+
+    def own_cells(nb):   # without papermill's injected parameters (a staged source has them too)
+        return [(c["cell_type"], text(c)) for c in nb.get("cells", [])
+                if "injected-parameters" not in c.get("metadata", {}).get("tags", [])]
+
+    if own_cells(run) != own_cells(src):
+        return "its cells differ from the source's"
+    quick = quick_parameters(source) or {}
+    used = run.get("metadata", {}).get("papermill", {}).get("parameters")
+    if used != quick:
+        return f"parameters {used}, expected {quick}"
+    code = [c for c in run["cells"] if c["cell_type"] == "code" and text(c).strip()]
+    if code and not any(c.get("outputs") for c in code):
+        return "no cell has outputs"
+    return None
+
+
 def link_siblings(root: Path, stage: Path) -> None:
     """Let ``stage/../shared`` be ``root/../shared``, as notebooks may use relative paths.
 
@@ -188,20 +250,26 @@ def jupyter_book(root: Path, path_output: Path) -> int:
     return subprocess.run(cmd, env=env, cwd=root, stdin=subprocess.DEVNULL).returncode
 
 
-def build(root: Path, quick: bool, out: Path | None) -> Path:
+def build(root: Path, quick: bool, out: Path | None, executed: Path | None = None) -> Path:
     """Build the book at ``root``; return the folder holding its HTML.
 
+    ``executed``: a folder of notebooks already executed with their quick
+    parameters, built with execution off (implies ``quick``).
     Raises ``SystemExit`` with jupyter-book's exit code when the build fails.
     """
     assets.fetch_assets()
     root = root.resolve()
     src, scratch = root, None
+    quick = quick or executed is not None
     if quick:
         # a fresh folder per build, so that parallel builds (tests) never collide
         (ROOT / ".stage").mkdir(exist_ok=True)
         scratch = Path(tempfile.mkdtemp(prefix=f"quick-{root.name}-", dir=ROOT / ".stage"))
         src = scratch / "src"
         stage_quick(root, src)
+        if executed is not None:
+            LOG.info("built from executed notebooks: %s",
+                     ", ".join(use_executed(src, Path(executed).resolve())))
         link_siblings(root, src)
     ensure_static_link(src)
     # Clean HTML every time: a warning in an unchanged page must not hide.
@@ -241,9 +309,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=None,
                         help="folder for the HTML (default: _build/html, "
                              "or _build/quick/html with --quick)")
+    parser.add_argument("--executed", type=Path, default=None,
+                        help="folder of notebooks already executed with their quick "
+                             "parameters: build the quick book from them, execution off")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    build(args.root, args.quick, args.out)
+    build(args.root, args.quick, args.out, args.executed)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ import re
 import benchlib as bench
 import nbformat
 import pytest
-from nbtools import BOOK, ROOT, run_notebook
+from nbtools import BOOK, ROOT, execute_notebook, run_notebook
 
 PAGE = BOOK / "10_appendix.ipynb"
 NODE_ID = re.compile(r"\b(tests/[\w/]+\.py)((?:::\w+)+)")
@@ -98,12 +98,14 @@ def test_the_live_mistakes_name_their_argument(glued):
 def test_a_notebook_run_twice_publishes_the_same_numbers(name, tmp_path):
     """Two papermill runs of a page (fresh kernels, same parameters) glue identical values.
 
-    The two pages publish no wall-clock times; 06 trains networks (torch), 02 does not.
+    The first is the test run's own run of the page (nbtools.run_notebook), the
+    second a fresh kernel (nbtools.execute_notebook). The two pages publish no
+    wall-clock times; 06 trains networks (torch), 02 does not.
     """
     (tmp_path / "first").mkdir()
     (tmp_path / "second").mkdir()
     first = run_notebook(name, tmp_path / "first")
-    second = run_notebook(name, tmp_path / "second")
+    second = execute_notebook(name, tmp_path / "second")
     assert first and set(first) == set(second)
     different = sorted(k for k in first if first[k] != second[k])
     assert not different, f"{name}: values differ between two runs: {different}"

@@ -10,7 +10,10 @@ the same data, the same objective (training distance MSE, mm^2) and the same
 genes (the identifiable coordinates of
 :func:`robocal.calibration.problem.make_encoding`, same bounds).  Every
 method records, per generation or iteration, the wall time, the best
-training MSE so far and the validation MSE of that best individual.
+training MSE so far and the validation MSE of that best individual.  A run
+is capped by wall time (``max_seconds``, the race's budget) or by a number
+of generations (``max_generations``, which, unlike time, gives the same
+history on any machine under any load: the tests use it).
 Units: millimetres and radians, MSE in mm^2 (distance, i.e. 3x per axis).
 """
 from __future__ import annotations
@@ -103,9 +106,10 @@ def race_problem(n_poses: int) -> Problem:
 class _Recorder:
     """Per-iteration history: seconds, best-so-far training MSE, its validation MSE."""
 
-    def __init__(self, problem, enc, val_target, max_seconds):
+    def __init__(self, problem, enc, val_target, max_seconds, max_generations=None):
         self.problem, self.enc = problem, enc
         self.val_target, self.max_seconds = val_target, max_seconds
+        self.max_generations = max_generations
         self.hist = {"train_mse": [], "val_mse": [], "seconds": []}
         self.best_x, self.best_f, self.t0 = None, np.inf, time.perf_counter()
         self.evaluations = 0
@@ -126,13 +130,24 @@ class _Recorder:
             self.best_x, self.best_f = np.array(genes[i], float), float(fitness[i])
 
     def record(self) -> bool:
-        """Append one row; True when a stopping rule (time, validation target) fires."""
+        """Append one row; True when a stopping rule (time, generations, validation
+        target) fires."""
         val = _val_mse(self.problem, self.enc.decode(self.best_x[None])[0])
         self.hist["train_mse"].append(self.best_f)
         self.hist["val_mse"].append(val)
         self.hist["seconds"].append(time.perf_counter() - self.t0)
         return ((self.val_target is not None and val <= self.val_target)
-                or (self.max_seconds is not None and self.hist["seconds"][-1] >= self.max_seconds))
+                or (self.max_seconds is not None and self.hist["seconds"][-1] >= self.max_seconds)
+                or (self.max_generations is not None
+                    and len(self.hist["seconds"]) >= self.max_generations))
+
+    def stop_reason(self) -> str:
+        """Which of :meth:`record`'s rules stopped the run."""
+        if self.val_target is not None and self.hist["val_mse"][-1] <= self.val_target:
+            return "val_target"
+        if self.max_generations is not None and len(self.hist["seconds"]) >= self.max_generations:
+            return "max_generations"
+        return "max_seconds"
 
     def fit(self, info) -> Fit:
         names = _decoded_names(self.enc, self.problem.robot)
@@ -146,12 +161,13 @@ class _Stop(Exception):
 
 
 def fit_ga_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None,
-                bounds=(0.02, 2.0), encoding="identifiable", **options) -> Fit:
+                max_generations=None, bounds=(0.02, 2.0), encoding="identifiable",
+                **options) -> Fit:
     """robocal's GA (:func:`robocal.evolve`, as ``calibrate(method="ga")`` runs it:
     same genes, objective and options) with the race's history and a ``val_target`` stop."""
     from robocal.ga import algorithm as ga
     enc = make_encoding(problem, bounds, encoding)
-    rec = _Recorder(problem, enc, val_target, max_seconds)
+    rec = _Recorder(problem, enc, val_target, max_seconds, max_generations)
 
     def monitor(_best):
         if rec.record():
@@ -163,18 +179,18 @@ def fit_ga_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None
                         monitor=monitor, max_seconds=max_seconds, **options)
         info = {"stop_reason": res.stop_reason}
     except _Stop:
-        info = {"stop_reason": "val_target" if val_target is not None else "max_seconds"}
+        info = {"stop_reason": rec.stop_reason()}
     return rec.fit(info)
 
 
 def fit_de_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None,
-                bounds=(0.02, 2.0), encoding="identifiable", maxiter=1000, popsize=15,
-                tol=0.01) -> Fit:
+                max_generations=None, bounds=(0.02, 2.0), encoding="identifiable",
+                maxiter=1000, popsize=15, tol=0.01) -> Fit:
     """scipy's differential evolution with :func:`robocal.calibration.fit_de`'s
     settings (vectorised, deferred updating, no polish), the race's history and a
     ``val_target`` stop."""
     enc = make_encoding(problem, bounds, encoding)
-    rec = _Recorder(problem, enc, val_target, max_seconds)
+    rec = _Recorder(problem, enc, val_target, max_seconds, max_generations)
     evaluate = rec.scored(_objective(problem, enc))
 
     def callback(intermediate_result):
@@ -185,13 +201,14 @@ def fit_de_race(problem: Problem, rng=None, *, max_seconds=None, val_target=None
     return rec.fit({"message": str(sol.message)})
 
 
-def fit_cma(problem: Problem, rng=None, *, max_seconds=None, val_target=None, popsize=None,
-            sigma0=0.25, maxiter=100000, bounds=(0.02, 2.0), encoding="identifiable") -> Fit:
+def fit_cma(problem: Problem, rng=None, *, max_seconds=None, val_target=None,
+            max_generations=None, popsize=None, sigma0=0.25, maxiter=100000,
+            bounds=(0.02, 2.0), encoding="identifiable") -> Fit:
     """CMA-ES (``cma.CMAEvolutionStrategy``, ask/tell) on the GA's genes and objective.
 
     Starts at the centre of the bounds (the nominal robot) with a step of
     ``sigma0`` x the bound width per gene; cma's own stopping rules, plus
-    ``max_seconds`` and ``val_target`` (validation MSE, mm^2).  A generation
+    ``max_seconds``, ``max_generations`` and ``val_target`` (validation MSE, mm^2).  A generation
     is scored in one batched call.  numpy's global random state, which cma
     draws from, is restored afterwards.
     """
@@ -205,7 +222,7 @@ def fit_cma(problem: Problem, rng=None, *, max_seconds=None, val_target=None, po
         opts["popsize"] = int(popsize)
     saved = np.random.get_state()
     try:
-        rec = _Recorder(problem, enc, val_target, max_seconds)
+        rec = _Recorder(problem, enc, val_target, max_seconds, max_generations)
         evaluate = rec.scored(evaluate)
         es = cma.CMAEvolutionStrategy((enc.lower + enc.upper) / 2, sigma0, opts)
         while not es.stop():
@@ -254,9 +271,10 @@ def _deap_toolbox(deap, evaluate, enc, sigma, indpb, tournsize):
     return tb, Individual
 
 
-def fit_deap(problem: Problem, rng=None, *, max_seconds=None, val_target=None, population=300,
-             cxpb=0.5, mutpb=0.2, sigma=0.1, indpb=0.2, tournsize=3, ngen=100000,
-             bounds=(0.02, 2.0), encoding="identifiable") -> Fit:
+def fit_deap(problem: Problem, rng=None, *, max_seconds=None, val_target=None,
+             max_generations=None, population=300, cxpb=0.5, mutpb=0.2, sigma=0.1,
+             indpb=0.2, tournsize=3, ngen=100000, bounds=(0.02, 2.0),
+             encoding="identifiable") -> Fit:
     """DEAP's ``algorithms.eaSimple`` on the GA's genes and objective.
 
     DEAP's textbook setup: uniform initial population of ``population``,
@@ -272,7 +290,7 @@ def fit_deap(problem: Problem, rng=None, *, max_seconds=None, val_target=None, p
     enc = make_encoding(problem, bounds, encoding)
     evaluate = _objective(problem, enc)
     gen_rng = np.random.default_rng(rng)
-    rec = _Recorder(problem, enc, val_target, max_seconds)
+    rec = _Recorder(problem, enc, val_target, max_seconds, max_generations)
     tb, Individual = _deap_toolbox(deap, rec.scored(evaluate), enc, sigma, indpb, tournsize)
     saved = random.getstate()
     random.seed(int(gen_rng.integers(2**63)))
@@ -323,8 +341,9 @@ class Race:
 _FITS = {"ga": fit_ga_race, "de": fit_de_race, "cma": fit_cma, "deap": fit_deap}
 
 
-def optimiser_race(n_poses: int, *, methods=RACE_METHODS, max_seconds: float = 30.0,
-                   rng=0, stop_at_target: bool = False) -> dict:
+def optimiser_race(n_poses: int, *, methods=RACE_METHODS, max_seconds: float | None = 30.0,
+                   max_generations: int | None = None, rng=0,
+                   stop_at_target: bool = False) -> dict:
     """Time each optimiser to the paper's Table 1 accuracy for ``n_poses`` (10, 100, 1000).
 
     Parameters
@@ -333,8 +352,11 @@ def optimiser_race(n_poses: int, *, methods=RACE_METHODS, max_seconds: float = 3
         Training poses; the data is :func:`race_problem`'s.
     methods : sequence of {"ga", "de", "cma", "deap"}
         Peers that are not installed are left out with a warning.
-    max_seconds : float
+    max_seconds : float or None
         Wall-time budget of each method (s); each also stops by its own rules.
+    max_generations : int or None
+        Generations (iterations) each method may record; unlike ``max_seconds``,
+        a cap that gives the same histories on any machine (None: no cap).
     rng : seed
         Method ``k`` of :data:`RACE_METHODS` gets the ``k``-th seed drawn from it,
         so a subset of methods runs exactly as in the full race.
@@ -348,19 +370,25 @@ def optimiser_race(n_poses: int, *, methods=RACE_METHODS, max_seconds: float = 3
 
     Examples
     --------
-    >>> race = optimiser_race(10, methods=("ga",), max_seconds=0.2)
+    >>> race = optimiser_race(10, methods=("ga",), max_seconds=None, max_generations=3)
     >>> round(race["ga"].target, 9), race["ga"].seconds.shape == race["ga"].val_mse.shape
     (0.001518, True)
     """
     unknown = [m for m in methods if m not in RACE_METHODS]
     if unknown:
         raise ValueError(f"methods: expected names from {RACE_METHODS}, got {unknown}")
+    if max_seconds is None and max_generations is None:
+        raise ValueError("optimiser_race: give max_seconds or max_generations (or both); "
+                         "without either DEAP and CMA-ES run for 100000 generations")
+    if max_generations is not None and (int(max_generations) != max_generations
+                                        or max_generations < 1):
+        raise ValueError(f"max_generations: expected a whole number >= 1, got {max_generations!r}")
     problem, target = race_problem(n_poses), race_target(n_poses)
     seeds = np.random.default_rng(rng).integers(2**63, size=len(RACE_METHODS))
     out = {}
     for method in available(methods, _RACE_PEER):
         fit = _FITS[method](problem, int(seeds[RACE_METHODS.index(method)]),
-                            max_seconds=max_seconds,
+                            max_seconds=max_seconds, max_generations=max_generations,
                             val_target=target if stop_at_target else None)
         out[method] = race_from(method, fit.history, target, fit.info["evaluations"])
     return out

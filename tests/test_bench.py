@@ -1,4 +1,5 @@
 """benchmarks/benchlib.py: peers compute the same robot, the race and rates are sane (no timing asserts)."""
+import functools
 import random
 
 import benchlib as bench
@@ -127,27 +128,49 @@ def test_methods_same_seed_same_sequence(method):
 
 
 def test_stop_at_target_cuts_the_history_at_the_target():
-    full = bench.optimiser_race(10, methods=("ga", "de"), max_seconds=3.0, rng=2)
-    cut = bench.optimiser_race(10, methods=("ga", "de"), max_seconds=3.0, rng=2,
-                               stop_at_target=True)
+    # capped by generations, not seconds: the same histories under any load; with this seed
+    # both reach the target within the cap (GA at generation 191, DE at 177)
+    race = functools.partial(bench.optimiser_race, 10, methods=("ga", "de"), max_seconds=None,
+                             max_generations=220, rng=2)
+    full, cut = race(), race(stop_at_target=True)
     for m in ("ga", "de"):
         hit = np.flatnonzero(full[m].val_mse <= full[m].target)
-        if hit.size:   # same seed: the same sequence, stopped at the first hit
-            assert np.array_equal(cut[m].val_mse, full[m].val_mse[:hit[0] + 1])
+        assert hit.size, f"{m} never reached the target in 220 generations"
+        # same seed: the same sequence, stopped at the first hit
+        assert np.array_equal(cut[m].val_mse, full[m].val_mse[:hit[0] + 1])
+        assert np.array_equal(cut[m].train_mse, full[m].train_mse[:hit[0] + 1])
+        assert cut[m].evaluations < full[m].evaluations
+        assert cut[m].time_to_target == cut[m].seconds[-1]
 
 
 def test_optimiser_race_histories():
-    race = bench.optimiser_race(10, max_seconds=0.3, rng=1)
+    race = bench.optimiser_race(10, max_seconds=None, max_generations=6, rng=1)
     expected = [m for m in bench.RACE_METHODS if m in ("ga", "de") or bench.peer_available(m)]
     assert list(race) == expected
     for r in race.values():
         assert r.target == pytest.approx(3 * 5.06e-4)
-        assert r.seconds.shape == r.val_mse.shape == r.train_mse.shape and len(r.seconds) > 1
+        assert r.seconds.shape == r.val_mse.shape == r.train_mse.shape == (6,)
         assert np.all(np.diff(r.train_mse) <= 0) and r.evaluations > 0
         t = r.time_to_target
         assert t is None or (t in r.seconds and r.val_mse[list(r.seconds).index(t)] <= r.target)
     with pytest.raises(ValueError, match="methods"):
         bench.optimiser_race(10, methods=("pso",))
+    with pytest.raises(ValueError, match="max_seconds or max_generations"):
+        bench.optimiser_race(10, max_seconds=None)
+    with pytest.raises(ValueError, match="max_generations"):
+        bench.optimiser_race(10, max_generations=0)
+
+
+def test_a_generation_cap_gives_the_same_race_as_a_longer_one():
+    """Generation-capped histories are prefixes of longer ones (no clock involved)."""
+    short = bench.optimiser_race(10, methods=("ga", "de"), max_seconds=None,
+                                 max_generations=4, rng=3)
+    long = bench.optimiser_race(10, methods=("ga", "de"), max_seconds=None,
+                                max_generations=9, rng=3)
+    for m in ("ga", "de"):
+        assert len(short[m].val_mse) == 4 and len(long[m].val_mse) == 9
+        assert np.array_equal(short[m].val_mse, long[m].val_mse[:4])
+        assert short[m].evaluations < long[m].evaluations
 
 
 def test_race_time_to_target():
@@ -170,7 +193,7 @@ def test_missing_peer_is_left_out_with_a_warning(robot, q, monkeypatch, caplog):
     monkeypatch.setattr(bench_peers, "peer_available", lambda name: name not in ("cma", "deap",
                                                                                   "roboticstoolbox"))
     with caplog.at_level("WARNING", logger="peers"):
-        race = bench.optimiser_race(10, max_seconds=0.1, rng=0)
+        race = bench.optimiser_race(10, max_seconds=None, max_generations=2, rng=0)
         rates = bench.fk_rates(robot, q[:20], repeat=1, check=False)
     assert list(race) == ["ga", "de"]
     assert "roboticstoolbox ETS.eval" not in rates and "robocal SerialRobot.fk" in rates

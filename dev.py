@@ -1,11 +1,17 @@
 #!/usr/bin/env python3
-"""One entry point for the two things a reader does with this clone.
+"""One entry point for the things a reader does with this clone.
 
-    python3 dev.py book    # set up .venv, build the whole book into _build/html
-    python3 dev.py test    # set up .venv (and Chromium), run the whole test suite
+    python3 dev.py book      # set up .venv, build the whole book into _build/html
+    python3 dev.py test      # set up .venv (and Chromium), run the whole test suite
+    python3 dev.py install   # only set up: .venv, its requirements, Chromium
 
     python3 dev.py book --quick           # quick parameters -> _build/quick/html
     python3 dev.py test -- -m "not browser" -x   # anything after "--" goes to pytest
+
+The test suite runs on ``TEST_WORKERS`` pytest-xdist workers, one test file
+per worker at a time (``--dist loadfile``: a notebook's tests and its one
+execution stay together), notebook files first; ``-n 0`` after ``--`` runs
+it in one process.
 
 Each command creates ``.venv`` next to this file on first use and installs
 ``requirements.txt`` and ``requirements-bench.txt`` (the peers the appendix
@@ -28,6 +34,7 @@ BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PY = BIN / "python"
 REQUIREMENTS = ("requirements.txt", "requirements-bench.txt")
 TEST_TIMEOUT_S = 1200  # per test, setup included (the browser test builds the quick book)
+TEST_WORKERS = 2       # pytest-xdist workers: this machine's two cores
 
 
 def run(cmd: list[str | Path], **kwargs) -> None:
@@ -97,15 +104,41 @@ def cmd_book(args: argparse.Namespace) -> None:
     run(build, env=venv_env(), cwd=ROOT)
 
 
+def cmd_install(args: argparse.Namespace) -> None:
+    """Set up only: .venv with the pinned requirements and robocal, and Chromium."""
+    ensure_venv()
+    ensure_chromium()
+    print(f"ready: {PY} (robocal, the book's and the tests' requirements); "
+          "python3 dev.py book | test", flush=True)
+
+
+def workers_given(extra: list[str]) -> bool:
+    """True when the pytest arguments choose the workers themselves (-n, or no xdist)."""
+    for i, arg in enumerate(extra):
+        if arg in ("-n", "--numprocesses") or arg.startswith(("--numprocesses=", "--dist")):
+            return True
+        if arg.startswith("-n") and (arg[2:].lstrip("=").isdigit() or arg[2:] == "auto"):
+            return True
+        if arg == "-p" and i + 1 < len(extra) and extra[i + 1] == "no:xdist":
+            return True
+        if arg == "-pno:xdist":
+            return True
+    return False
+
+
 def cmd_test(args: argparse.Namespace) -> None:
     ensure_venv()
     ensure_chromium()
     extra = list(args.pytest_args)
     if extra[:1] == ["--"]:
         extra = extra[1:]
+    # pytest-xdist: whole files per worker, in the collection's order (tests/conftest.py
+    # puts the notebook files first), so the longest work starts first
+    workers = [] if workers_given(extra) else ["-n", str(TEST_WORKERS), "--dist", "loadfile",
+                                               "--no-loadscope-reorder"]
     # --timeout (pytest-timeout): one hung test fails alone instead of stalling the run
-    run([PY, "-m", "pytest", "-ra", "--durations=10", f"--timeout={TEST_TIMEOUT_S}", *extra],
-        env=venv_env(), cwd=ROOT)
+    run([PY, "-m", "pytest", "-ra", "--durations=10", f"--timeout={TEST_TIMEOUT_S}", *workers,
+         *extra], env=venv_env(), cwd=ROOT)
 
 
 def main() -> None:
@@ -122,6 +155,9 @@ def main() -> None:
     test.add_argument("pytest_args", nargs=argparse.REMAINDER,
                       help="extra arguments passed to pytest")
     test.set_defaults(func=cmd_test)
+    install = sub.add_parser("install", help="only set up .venv (requirements, robocal) "
+                                             "and Chromium")
+    install.set_defaults(func=cmd_install)
     args = parser.parse_args()
     args.func(args)
 

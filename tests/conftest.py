@@ -33,6 +33,14 @@ def pytest_unconfigure(config):
 
 
 def pytest_collection_modifyitems(config, items):
-    """Browser tests last: their book is built from the notebooks the notebook
-    tests executed, so by then there is little left to execute."""
-    items.sort(key=lambda item: item.get_closest_marker("browser") is not None)
+    """Files with notebook tests first (the longest work, started first on each
+    pytest-xdist worker), then the browser tests (their book is built from the
+    notebooks those tests executed), then the rest; each file's order kept."""
+    notebook_files = {item.path for item in items if item.get_closest_marker("notebook")}
+
+    def rank(item):
+        if item.path in notebook_files:
+            return 0
+        return 1 if item.get_closest_marker("browser") else 2
+
+    items.sort(key=rank)

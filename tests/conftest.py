@@ -10,6 +10,15 @@ for _path in (ROOT / "benchmarks", ROOT / "book", ROOT / "tests"):
     sys.path.insert(0, str(_path))
 
 import nbtools  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+# No wall-clock rule in property tests: hypothesis's per-example deadline and its
+# "too slow" health check both time the machine, and a loaded one fails them.
+# (A test's own @settings keeps these unless it sets them; a suppress_health_check
+# list it gives replaces this one.)
+settings.register_profile("robocal", deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("robocal")
 
 
 def pytest_configure(config):

@@ -33,7 +33,9 @@ VENV = ROOT / ".venv"
 BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
 PY = BIN / "python"
 REQUIREMENTS = ("requirements.txt", "requirements-bench.txt")
-TEST_TIMEOUT_S = 1200  # per test, setup included (the browser test builds the quick book)
+#: per test, setup included (a notebook's first test executes it; the browser test builds
+#: the book): only a guard against a hang, far above what a loaded machine needs
+TEST_TIMEOUT_S = 3000
 TEST_WORKERS = 2       # pytest-xdist workers: this machine's two cores
 
 

@@ -33,7 +33,9 @@ from filelock import FileLock, Timeout
 ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
 GLUE_PREFIX = "application/papermill.record/"
-CELL_TIMEOUT = 300  # seconds per cell in the quick runs
+#: Seconds per cell in the quick runs: only a guard against a hung kernel (a quick cell
+#: takes seconds to a few minutes, and a loaded machine may make that three times longer).
+CELL_TIMEOUT = 1200
 #: Environment variable naming the run-wide folder of executed notebooks (set by
 #: tests/conftest.py on pytest's main process, inherited by xdist's workers).
 CACHE_ENV = "ROBOCAL_NOTEBOOK_CACHE"

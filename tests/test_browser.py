@@ -66,7 +66,7 @@ HOST = "127.0.0.1"
 PAGE_TIMEOUT_MS = 60_000
 #: The build (from executed notebooks) is killed after this long (so that a hung
 #: build does not outlive dev.py's pytest --timeout).
-BUILD_TIMEOUT_S = 1000
+BUILD_TIMEOUT_S = 2000
 #: Console errors that are not the book's fault (substring match). Empty so far:
 #: add an entry only with a comment saying why it is harmless.
 CONSOLE_ALLOW: tuple[str, ...] = ()

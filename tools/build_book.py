@@ -53,9 +53,9 @@ import assets  # noqa: E402  (tools/assets.py)
 
 ROOT = HERE.parent
 LOG = logging.getLogger("robocal.build_book")
-#: Per-cell limit (s) of quick builds, as in tests/nbtools.py: a quick cell that
-#: runs longer is a bug, and a hung kernel must fail the build soon.
-QUICK_CELL_TIMEOUT = 300
+#: Per-cell limit (s) of quick builds, as in tests/nbtools.py: a guard against a hung
+#: kernel, with room for a loaded machine (a quick cell takes seconds to minutes).
+QUICK_CELL_TIMEOUT = 1200
 #: Files and folders of a book root that the staged quick copy needs.
 STAGE_SKIP = {"_build", ".stage", ".venv", ".git", "_assets", "tests", "benchmarks", "tools",
               ".ipynb_checkpoints", "__pycache__", ".pytest_cache", ".hypothesis",

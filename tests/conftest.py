@@ -24,10 +24,11 @@ settings.load_profile("robocal")
 def pytest_configure(config):
     """One folder of executed notebooks for the whole run (nbtools.executed).
 
-    Made on pytest's main process; pytest-xdist's workers inherit its name
-    through the environment, so a notebook executed by one worker serves all.
+    Made fresh on pytest's main process (never reused from another run);
+    pytest-xdist's workers inherit its name through the environment, so a
+    notebook executed by one worker serves all.
     """
-    if os.environ.get("PYTEST_XDIST_WORKER") or os.environ.get(nbtools.CACHE_ENV):
+    if os.environ.get("PYTEST_XDIST_WORKER"):
         return
     folder = tempfile.mkdtemp(prefix="robocal-notebooks-")
     os.environ[nbtools.CACHE_ENV] = folder

@@ -1,7 +1,56 @@
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 # tests/ (nbtools), book/ (the book's own helpers, _support) and benchmarks/ (benchlib, peers)
 for _path in (ROOT / "benchmarks", ROOT / "book", ROOT / "tests"):
     sys.path.insert(0, str(_path))
+
+import nbtools  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+# No wall-clock rule in property tests: hypothesis's per-example deadline and its
+# "too slow" health check both time the machine, and a loaded one fails them.
+# (A test's own @settings keeps these unless it sets them; a suppress_health_check
+# list it gives replaces this one.)
+settings.register_profile("robocal", deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("robocal")
+
+
+def pytest_configure(config):
+    """One folder of executed notebooks for the whole run (nbtools.executed).
+
+    Made fresh on pytest's main process (never reused from another run);
+    pytest-xdist's workers inherit its name through the environment, so a
+    notebook executed by one worker serves all.
+    """
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    folder = tempfile.mkdtemp(prefix="robocal-notebooks-")
+    os.environ[nbtools.CACHE_ENV] = folder
+    config._robocal_notebook_cache = folder
+
+
+def pytest_unconfigure(config):
+    folder = getattr(config, "_robocal_notebook_cache", None)
+    if folder:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop(nbtools.CACHE_ENV, None)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Files with notebook tests first (the longest work, started first on each
+    pytest-xdist worker), then the browser tests (their book is built from the
+    notebooks those tests executed), then the rest; each file's order kept."""
+    notebook_files = {item.path for item in items if item.get_closest_marker("notebook")}
+
+    def rank(item):
+        if item.path in notebook_files:
+            return 0
+        return 1 if item.get_closest_marker("browser") else 2
+
+    items.sort(key=rank)

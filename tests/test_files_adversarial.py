@@ -266,7 +266,7 @@ def test_ipa_row_count_against_the_published_series(tmp_path):
 
 
 @settings(max_examples=40, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.binary(max_size=400), kind=st.sampled_from(sorted(READERS)))
 def test_random_bytes_are_read_or_refused_with_the_file(tmp_path, data, kind):
     f = _write(tmp_path, kind, data)

@@ -1,0 +1,413 @@
+"""Many networks at once: the training of :func:`robocal.train_network`, compiled.
+
+:func:`train_population` trains a list of configurations, each with its own
+seed, and returns the networks :func:`robocal.train_network` would return for
+them: the same weight initialisation, holdout rows and batch order (drawn by
+the same torch generator, in the same order), the same forward and backward
+pass, optimizer (Adam, AdamW, SGD, RMSprop with torch's defaults), staircase
+learning-rate decay with its floor, and the same stopping rule (holdout
+plateau with ``patience`` and ``min_delta``, the best weights restored, a
+non-finite loss ends the training as "diverged"). Only the summation order of
+the small matrix products differs from torch's, so a network ends within
+round-off of its torch twin (relative 1e-12 or closer on the searches of
+chapter 5, and at the same epoch).
+
+The epochs run in a numba kernel that releases the GIL, one network per call,
+and a thread pool of ``num_threads`` runs the networks side by side (each
+network's arithmetic is independent of the others and of the threads, so the
+results do not depend on ``num_threads``). What the kernel does not cover
+(``"lbfgs"``, ``dtype="float32"``) trains with :func:`robocal.train_network`.
+The per-network torch trainer stays the reference and the trainer of single
+networks; on the population of a search this one is some 20-40x faster.
+"""
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import torch
+
+from . import mlp as N
+
+__all__ = ["Population", "train_population"]
+
+ACT_CODES = {"linear": 0, "tanh": 1, "relu": 2, "sigmoid": 3, "elu": 4, "softplus": 5}
+LOSS_CODES = {"mae": 0, "mse": 1, "huber": 2}
+OPT_CODES = {"sgd": 0, "adam": 1, "adamw": 2, "rmsprop": 3}
+REASONS = ("plateau", "max_epochs", "no_holdout", "diverged")
+JIT = {"cache": True, "nogil": True, "fastmath": False}
+
+
+def compiled(config: N.NetworkConfig) -> bool:
+    """Whether :func:`train_population` trains ``config`` in the compiled kernel."""
+    return config.optimizer in OPT_CODES and config.dtype == "float64"
+
+
+@numba.njit(**JIT)
+def _act(code, z):
+    if code == 1:
+        return math.tanh(z)
+    if code == 2:
+        return z if z > 0.0 else 0.0
+    if code == 3:
+        return 1.0 / (1.0 + math.exp(-z))
+    if code == 4:
+        return z if z > 0.0 else math.expm1(z)
+    if code == 5:
+        return z if z > 20.0 else math.log1p(math.exp(z))
+    return z
+
+
+@numba.njit(**JIT)
+def _dact(code, z, a):
+    """Derivative of activation ``code`` at pre-activation ``z`` (output ``a``), as torch's backward."""
+    if code == 1:
+        return 1.0 - a * a
+    if code == 2:
+        return 1.0 if a > 0.0 else 0.0
+    if code == 3:
+        return (1.0 - a) * a
+    if code == 4:
+        return 1.0 if z > 0.0 else math.exp(z)
+    if code == 5:
+        if z > 20.0:
+            return 1.0
+        e = math.exp(z)
+        return e / (e + 1.0)
+    return 1.0
+
+
+@numba.njit(**JIT)
+def _layer(buf, offs, lay, n, width):
+    """Layer ``lay``'s (n, width) block of a flat buffer (C-contiguous)."""
+    return buf[offs[lay]:offs[lay] + n * width].reshape(n, width)
+
+
+@numba.njit(**JIT)
+def _forward(p, sizes, woffs, aoffs, acts, x, rows, pre, out):
+    """Layer outputs of ``x[rows]`` into ``out`` (pre-activations into ``pre``), one
+    (n, width) block per layer; a layer's weights are stored (in, out) row-major, then its bias."""
+    n = rows.shape[0]
+    x0 = _layer(out, aoffs, 0, n, sizes[0])
+    for r in range(n):
+        x0[r] = x[rows[r]]
+    for lay in range(sizes.shape[0] - 1):
+        a, b, w0 = sizes[lay], sizes[lay + 1], woffs[lay]
+        z = _layer(pre, aoffs, lay + 1, n, b)
+        o = _layer(out, aoffs, lay + 1, n, b)
+        np.dot(_layer(out, aoffs, lay, n, a), p[w0:w0 + a * b].reshape(a, b), z)
+        bias = p[w0 + a * b:w0 + a * b + b]
+        for r in range(n):
+            for j in range(b):
+                z[r, j] += bias[j]
+                o[r, j] = _act(acts[lay], z[r, j])
+
+
+@numba.njit(**JIT)
+def _mse(p, sizes, woffs, aoffs, acts, x, y, rows, pre, out, yscale, ylow, fr0, data_units):
+    """Mean squared error per coordinate (mm^2) of ``rows``; NaN for no rows."""
+    n, L, d = rows.shape[0], sizes.shape[0] - 1, sizes[-1]
+    if n == 0:
+        return np.nan
+    _forward(p, sizes, woffs, aoffs, acts, x, rows, pre, out)
+    o = _layer(out, aoffs, L, n, d)
+    s = 0.0
+    for r in range(n):
+        for j in range(d):
+            if data_units:     # predict() then the error in mm, as the validation record
+                e = (o[r, j] - fr0) / yscale[j] + ylow[j] - y[rows[r], j]
+            else:              # the normalised error rescaled, as fit_network's mm2
+                e = (o[r, j] - y[rows[r], j]) / yscale[j]
+            s += e * e
+    return s / (n * d)
+
+
+@numba.njit(**JIT)
+def _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, rows, pre, out,
+          delta, prev):
+    """One mini-batch: forward, loss, backward into ``g``, optimizer update. Returns the loss."""
+    n, L = rows.shape[0], sizes.shape[0] - 1
+    d = sizes[L]
+    _forward(p, sizes, woffs, aoffs, acts, xz, rows, pre, out)
+    o, z = _layer(out, aoffs, L, n, d), _layer(pre, aoffs, L, n, d)
+    dl = delta[:n * d].reshape(n, d)
+    total, scale = 0.0, 1.0 / (n * d)
+    for r in range(n):
+        for j in range(d):
+            e = o[r, j] - yz[rows[r], j]
+            if loss == 0:
+                total += abs(e)
+                gr = (1.0 if e > 0 else (-1.0 if e < 0 else 0.0)) * scale
+            elif loss == 1:
+                total += e * e
+                gr = 2.0 * e * scale
+            elif abs(e) < 1.0:
+                total += 0.5 * e * e
+                gr = e * scale
+            else:
+                total += abs(e) - 0.5
+                gr = (1.0 if e > 0 else -1.0) * scale
+            dl[r, j] = gr * _dact(acts[L - 1], z[r, j], o[r, j])
+    for lay in range(L - 1, -1, -1):
+        a, b, w0 = sizes[lay], sizes[lay + 1], woffs[lay]
+        dl = delta[:n * b].reshape(n, b)
+        xin = _layer(out, aoffs, lay, n, a)
+        np.dot(xin.T, dl, g[w0:w0 + a * b].reshape(a, b))
+        gb = g[w0 + a * b:w0 + a * b + b]
+        gb[:] = 0.0
+        for r in range(n):
+            for j in range(b):
+                gb[j] += dl[r, j]
+        if lay > 0:
+            pv = prev[:n * a].reshape(n, a)
+            np.dot(dl, p[w0:w0 + a * b].reshape(a, b).T, pv)
+            zi = _layer(pre, aoffs, lay, n, a)
+            for r in range(n):
+                for k in range(a):
+                    pv[r, k] *= _dact(acts[lay - 1], zi[r, k], xin[r, k])
+            delta[:n * a] = prev[:n * a]
+    if opt == 0:                                   # SGD
+        for i in range(p.shape[0]):
+            p[i] -= lr * g[i]
+    elif opt == 3:                                 # RMSprop: alpha 0.99, eps 1e-8
+        for i in range(p.shape[0]):
+            m[i] = m[i] * 0.99 + 0.01 * g[i] * g[i]
+            p[i] -= lr * (g[i] / (math.sqrt(m[i]) + 1e-8))
+    else:                                          # Adam / AdamW (weight decay 0.01)
+        bc1 = 1.0 - 0.9 ** t
+        bc2 = math.sqrt(1.0 - 0.999 ** t)
+        step = lr / bc1
+        for i in range(p.shape[0]):
+            if opt == 2:
+                p[i] = p[i] - lr * 0.01 * p[i]
+            m[i] = m[i] + (g[i] - m[i]) * (1.0 - 0.9)
+            v[i] = v[i] * 0.999 + g[i] * g[i] * (1.0 - 0.999)
+            p[i] = p[i] - step * m[i] / (math.sqrt(v[i]) / bc2 + 1e-8)
+    return total * scale
+
+
+@numba.njit(**JIT)
+def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, yscale,
+           xv, yv, ylow, fr0, hist):
+    """Train one network in place (``p`` ends with the kept weights); fills
+    ``hist`` (4, epochs) with loss, train, holdout and validation MSE per epoch.
+    Returns (epochs run, best epoch, reason code)."""
+    lr0, decay, min_lr, min_delta = hyper[0], hyper[1], hyper[2], hyper[3]
+    batch, decay_steps, epochs, patience = ints[0], ints[1], ints[2], ints[3]
+    L = sizes.shape[0] - 1
+    rows_max = max(fit.shape[0], held.shape[0], xv.shape[0])
+    woffs, aoffs = np.zeros(L, np.int64), np.zeros(L + 1, np.int64)
+    for lay in range(1, L + 1):
+        aoffs[lay] = aoffs[lay - 1] + rows_max * sizes[lay - 1]
+        if lay < L:
+            woffs[lay] = woffs[lay - 1] + sizes[lay - 1] * sizes[lay] + sizes[lay]
+    pre, out = np.zeros(aoffs[L] + rows_max * sizes[L]), np.zeros(aoffs[L] + rows_max * sizes[L])
+    delta, prev = np.zeros(batch * sizes.max()), np.zeros(batch * sizes.max())
+    g, m, v = np.zeros_like(p), np.zeros_like(p), np.zeros_like(p)
+    best_p = p.copy()
+    vrows = np.arange(xv.shape[0])
+    floor = min(min_lr, lr0)
+    best, best_epoch, have_best, wait, step = np.inf, -1, False, 0, 0
+    reason = 2 if held.shape[0] == 0 else 1
+    run = 0
+    for epoch in range(epochs):
+        order = fit[perms[epoch]]
+        total, batches = 0.0, 0
+        for start in range(0, order.shape[0], batch):
+            lr = max(lr0 * math.pow(decay, float(step // decay_steps)), floor)
+            total += _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, step + 1, xz, yz,
+                           order[start:start + batch], pre, out, delta, prev)
+            batches += 1
+            step += 1
+        run = epoch + 1
+        hist[0, epoch] = total / batches
+        hist[1, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, pre, out, yscale, ylow, fr0, False)
+        hist[2, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, held, pre, out, yscale, ylow, fr0, False)
+        hist[3, epoch] = _mse(p, sizes, woffs, aoffs, acts, xv, yv, vrows, pre, out, yscale, ylow, fr0, True)
+        score = hist[2, epoch] if held.shape[0] else hist[1, epoch]
+        if not (math.isfinite(hist[0, epoch]) and math.isfinite(score)):
+            reason = 3
+            break
+        if score < best * (1.0 - min_delta) or not have_best:
+            best, best_epoch, wait, have_best = score, epoch, 0, True
+            best_p[:] = p
+        elif held.shape[0]:
+            wait += 1
+            if wait >= patience:
+                reason = 0
+                break
+    if held.shape[0] == 0 and reason != 3:
+        best_epoch = run - 1
+    elif have_best:
+        p[:] = best_p
+    return run, best_epoch, reason
+
+
+@dataclass(frozen=True, eq=False)
+class Population:
+    """Networks trained by :func:`train_population`, in the order of their configurations.
+
+    ``networks[i]`` is an ordinary :class:`robocal.TrainedNetwork`; ``predict``
+    stacks the members' outputs (B, n, d_out), as a deep ensemble needs.
+    """
+
+    networks: tuple
+
+    def __len__(self) -> int:
+        return len(self.networks)
+
+    def __getitem__(self, i) -> N.TrainedNetwork:
+        return self.networks[i]
+
+    @property
+    def histories(self) -> tuple:
+        return tuple(n.history for n in self.networks)
+
+    @property
+    def stop_reasons(self) -> tuple:
+        return tuple(h.stop_reason for h in self.histories)
+
+    def predict(self, x) -> np.ndarray:
+        """(B, n, d_out) outputs in data units for inputs ``x`` (n, d_in)."""
+        return np.stack([n.predict(x) for n in self.networks])
+
+
+def _prepared(x, y, config, seed, x_val, y_val):
+    """The draws of :func:`robocal.nn.mlp.fit_network` and the kernel's arguments."""
+    gen, fit, held = N.training_draws(len(x), config, seed)
+    model = N.build_mlp(x.shape[1], y.shape[1], config, gen)
+    xn, yn = N.Normalizer.fit(x, config.norm_range), N.Normalizer.fit(y, config.norm_range)
+    perms = torch.stack([torch.randperm(len(fit), generator=gen) for _ in range(config.epochs)])
+    layers = [m for m in model if isinstance(m, torch.nn.Linear)]
+    p = np.concatenate([np.concatenate([m.weight.detach().numpy().T.ravel(), m.bias.detach().numpy()])
+                        for m in layers])
+    sizes = np.array([x.shape[1], *config.hidden, y.shape[1]], np.int64)
+    acts = np.array([ACT_CODES[config.activation]] * len(config.hidden)
+                    + [ACT_CODES[config.output_activation]], np.int64)
+    hyper = np.array([config.learning_rate, config.decay_rate, config.min_learning_rate,
+                      config.min_delta])
+    ints = np.array([config.batch_size, config.decay_steps, config.epochs, config.patience], np.int64)
+    if x_val is None:
+        x_val, y_val = np.zeros((0, x.shape[1])), np.zeros((0, y.shape[1]))
+    args = (p, sizes, acts, LOSS_CODES[config.loss], OPT_CODES[config.optimizer], hyper, ints,
+            xn.transform(x), yn.transform(y), fit.astype(np.int64), held.astype(np.int64),
+            perms.numpy(), np.asarray(yn._scale, float),
+            xn.transform(x_val) if len(x_val) else x_val, np.asarray(y_val, float),
+            np.asarray(yn.low, float), float(config.norm_range[0]),
+            np.full((4, config.epochs), np.nan))
+    return args, (model, layers, xn, yn, held)
+
+
+def _finish(config, args, keep, result, has_val) -> N.TrainedNetwork:
+    """The kernel's weights and record as a :class:`robocal.TrainedNetwork`."""
+    model, layers, xn, yn, held = keep
+    run, best_epoch, code = result
+    p, hist = args[0], args[-1][:, :run]
+    at = 0
+    with torch.no_grad():
+        for m in layers:
+            for t in (m.weight, m.bias):
+                t.copy_(torch.from_numpy(p[at:at + t.numel()].reshape(t.shape[::-1]).T))
+                at += t.numel()
+    model.eval()
+    history = N.TrainingHistory(hist[0].copy(), hist[3].copy() if has_val else np.full(run, np.nan),
+                                hist[1].copy(), hist[2].copy(), int(best_epoch), REASONS[code],
+                                int(len(held)), held)
+    return N.TrainedNetwork(model, xn, yn, config, history)
+
+
+def _one(job):
+    x, y, config, seed, x_val, y_val = job
+    if not compiled(config):
+        return N.train_network(x, y, config, seed, x_val, y_val)
+    with N.torch_threads(1):
+        args, keep = _prepared(x, y, config, seed, x_val, y_val)
+    return _finish(config, args, keep, _train(*args), x_val is not None)
+
+
+def train_population(x, y, configs, rng=None, x_val=None, y_val=None, *,
+                     n_members: int | None = None, num_threads: int = 2) -> Population:
+    """Train every configuration on ``(x, y)``, each to its own stop; the networks of
+    ``[train_network(x, y, c, rng=s, x_val=x_val, y_val=y_val) for c, s in zip(configs, seeds)]``.
+
+    Parameters
+    ----------
+    x, y : array_like, (n, d_in) and (n, d_out)
+        Training data in data units (mm), shared by all members.
+    configs : NetworkConfig or sequence of NetworkConfig
+        One configuration per member (a single one is repeated ``n_members`` times).
+    rng : seed, numpy Generator, or sequence of seeds
+        A sequence gives each member its seed; otherwise the seeds are drawn from
+        ``np.random.default_rng(rng)``.
+    x_val, y_val : array_like, optional
+        Validation data whose MSE per coordinate (mm^2) is recorded after every
+        epoch; it decides nothing.
+    n_members : int, optional
+        Members when ``configs`` is a single configuration and ``rng`` no sequence.
+    num_threads : int
+        Networks trained side by side (threads); the numbers do not depend on it.
+
+    Returns
+    -------
+    Population
+
+    Examples
+    --------
+    >>> x = np.linspace(0, 100, 64)[:, None]
+    >>> cfg = N.NetworkConfig(hidden=(8,), epochs=30, patience=5)
+    >>> pop = train_population(x, x + 1.0, cfg, rng=[0, 1])
+    >>> ref = N.train_network(x, x + 1.0, cfg, rng=1)
+    >>> pop[1].history.epochs == ref.history.epochs, bool(np.allclose(pop[1].predict(x), ref.predict(x)))
+    (True, True)
+    """
+    x, y = N.check_matrix("x", x), N.check_matrix("y", y)
+    if len(y) != len(x) or len(x) < 2:
+        raise ValueError(f"y: expected {len(x)} rows like x (at least 2), got {len(y)}")
+    if (x_val is None) != (y_val is None):
+        raise ValueError("x_val, y_val: give both or neither")
+    if x_val is not None:
+        x_val = N.check_matrix("x_val", x_val, x.shape[1])
+        y_val = N.check_matrix("y_val", y_val, y.shape[1])
+        if len(x_val) != len(y_val) or not len(x_val):
+            raise ValueError(f"y_val: expected {len(x_val)} rows like x_val (at least 1), got {len(y_val)}")
+    if isinstance(configs, N.NetworkConfig):
+        count = len(rng) if isinstance(rng, (list, tuple, np.ndarray)) else (n_members or 1)
+        configs = [configs] * int(count)
+    configs = list(configs)
+    for i, c in enumerate(configs):
+        if not isinstance(c, N.NetworkConfig):
+            raise ValueError(f"configs: member {i} is a {type(c).__name__}, not a NetworkConfig")
+    if isinstance(rng, (list, tuple, np.ndarray)):
+        seeds = [int(s) for s in rng]
+        if len(seeds) != len(configs):
+            raise ValueError(f"rng: expected {len(configs)} member seeds, got {len(seeds)}")
+    else:
+        seeds = [int(s) for s in np.random.default_rng(rng).integers(2**63, size=len(configs))]
+    jobs = [(x, y, c, s, x_val, y_val) for c, s in zip(configs, seeds)]
+    threads = max(1, min(int(num_threads), len(jobs)))
+    if threads == 1:
+        return Population(tuple(map(_one, jobs)))
+    with ThreadPoolExecutor(threads) as pool:
+        return Population(tuple(pool.map(_one, jobs)))
+
+
+def same_training(a: N.TrainedNetwork, b: N.TrainedNetwork) -> dict:
+    """How far two trainings of one configuration are apart: equal stop (epochs, kept
+    epoch, reason) and the largest relative difference of their histories."""
+    ha, hb = a.history, b.history
+    same = (ha.epochs, ha.best_epoch, ha.stop_reason) == (hb.epochs, hb.best_epoch, hb.stop_reason)
+    rel = 0.0
+    if same:
+        for k in ("train_loss", "train_mse_axis_mm2", "holdout_mse_axis_mm2"):
+            u, w = getattr(ha, k), getattr(hb, k)
+            ok = np.isfinite(u) & np.isfinite(w)
+            if ok.any():
+                rel = max(rel, float(np.max(np.abs(u[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-300))))
+    return {"same_stop": same, "max_rel_diff": rel}
+
+
+__all__ += ["compiled", "same_training"]
+

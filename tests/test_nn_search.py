@@ -1,5 +1,6 @@
 """GA search of network hyperparameters: genome, converged fitness, diversity, executors, bad input."""
 import multiprocessing
+from dataclasses import replace
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from functools import partial
 
@@ -9,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robocal import nn as N
+from robocal.ga import algorithm as GA
 from robocal.nn import search as S
 
 SPACE = S.SearchSpace()
@@ -116,19 +118,21 @@ def test_restart_redraws_all_but_the_elite():
     assert np.all(np.diff(res.history["best"]) <= 0)            # the elite survives the restarts
 
 
-def test_operator_order_and_mutation_keep_genes_in_bounds():
+def test_reset_mutation_and_uniform_crossover_keep_genes_in_bounds():
     rng = np.random.default_rng(0)
     genes = rng.random((50, TINY.n_genes))
-    out = S._mutate(genes, TINY, 1.0, 0.3, rng)
+    lo, hi = np.zeros(TINY.n_genes), np.ones(TINY.n_genes)
+    opts = GA.GAOptions(mutation="reset", categorical=tuple(TINY.categorical), reset_prob=1.0,
+                        adapt="fixed", spread_weight=0.0)
+    out = GA._mutate(genes, genes, 0.3, lo, hi, opts, rng)
     assert np.all((out >= 0) & (out <= 1))
     cat = TINY.categorical
     num = np.setdiff1d(np.arange(TINY.n_genes), cat)
     assert not np.allclose(out[:, cat], genes[:, cat]) and not np.allclose(out[:, num], genes[:, num])
-    same = S._mutate(genes, TINY, 0.0, 0.0, rng)
+    same = GA._mutate(genes, genes, 0.0, lo, hi, replace(opts, reset_prob=0.0), rng)
     np.testing.assert_array_equal(same, genes)
-    kids = S._recombine(genes[:4], rng)
-    assert kids.shape == (4, TINY.n_genes)
-    assert np.all((kids[0] == genes[0]) | (kids[0] == genes[1]))
+    c1, c2 = GA.CROSSOVERS["uniform"](genes[:2], genes[2:4], 0.5, rng)
+    assert np.all((c1 == genes[:2]) | (c1 == genes[2:4])) and np.all(c1 + c2 == genes[:2] + genes[2:4])
 
 
 def test_best_seed_reproduces_the_scored_network():

@@ -82,6 +82,10 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- the loop
+ADAPTS = ("one_fifth", "elite", "decay", "fixed")
+MUTATIONS = ("gaussian", "correlated", "reset")
+
+
 @dataclass(frozen=True)
 class GAOptions:
     """Settings of :func:`evolve`.
@@ -102,8 +106,9 @@ class GAOptions:
     elite : int
         Best individuals copied unchanged into the next generation.
     tournsize, crossover, cx_prob, alpha, eta
-        Tournament size; crossover ("line", "blend", "sbx") and its
-        probability and shape parameters.
+        Tournament size; crossover ("line", "blend", "sbx", "uniform") and its
+        probability and shape parameters (``alpha`` is the swap probability
+        of "uniform").
     mut_prob : float
         Per-gene mutation probability.
     mutation : str
@@ -121,6 +126,22 @@ class GAOptions:
     spread_weight : float
         1 scales the Gaussian sigma by the population spread per gene, 0 by
         the bound width.
+    order : str
+        "recombine_first" (default: selection, recombination, mutation) or
+        "mutate_first" (the paper's pseudocode: selection, mutation, recombination).
+    categorical, reset_prob : tuple of int, float
+        Genes that are categories: with ``mutation="reset"`` each of them is
+        drawn anew (uniform in its bounds) with probability ``reset_prob``,
+        the others get the Gaussian; a step that follows the spread would
+        vanish on categories as soon as the population agrees.
+    key, retries : callable or None, int
+        Niching: ``key(genes)`` names what an individual stands for (e.g. its
+        decoded configuration); a child whose key is already in the next
+        generation is mutated again (reset probability at least 0.5), up to
+        ``retries`` times.
+    genotype, min_genotypes : callable or None, int
+        Restarts: when the next generation holds fewer than ``min_genotypes``
+        distinct ``genotype(genes)``, all children are drawn anew.
     """
 
     population: int = 30
@@ -143,10 +164,18 @@ class GAOptions:
     decay: float = 0.99
     factor: float = 0.85
     spread_weight: float = 1.0
+    order: str = "recombine_first"
+    categorical: tuple = ()
+    reset_prob: float = 0.15
+    key: object = None
+    retries: int = 5
+    genotype: object = None
+    min_genotypes: int = 0
 
     def __post_init__(self):
         ints = {"population": (2, False), "generations": (0, True), "patience": (1, True),
-                "elite": (0, False), "tournsize": (1, False)}
+                "elite": (0, False), "tournsize": (1, False), "retries": (0, False),
+                "min_genotypes": (0, False)}
         for name, (low, none) in ints.items():
             object.__setattr__(self, name, check_int(getattr(self, name), name, minimum=low,
                                                      allow_none=none))
@@ -155,14 +184,20 @@ class GAOptions:
                   "cx_prob": (0, 1, False, False), "alpha": (0, None, False, False),
                   "eta": (0, None, False, False), "mut_prob": (0, 1, False, False),
                   "step": (0, None, True, False), "decay": (0, 1, True, False),
-                  "factor": (0, None, True, False), "spread_weight": (0, 1, False, False)}
+                  "factor": (0, None, True, False), "spread_weight": (0, 1, False, False),
+                  "reset_prob": (0, 1, False, False)}
         for name, (low, high, strict, none) in floats.items():
             object.__setattr__(self, name, check_float(getattr(self, name), name, minimum=low,
                                                        maximum=high, strict=strict,
                                                        allow_none=none))
         check_choice(self.crossover, "crossover", sorted(CROSSOVERS))
-        check_choice(self.adapt, "adapt", ("one_fifth", "elite", "decay"))
-        check_choice(self.mutation, "mutation", ("gaussian", "correlated"))
+        check_choice(self.adapt, "adapt", ADAPTS)
+        check_choice(self.mutation, "mutation", MUTATIONS)
+        check_choice(self.order, "order", ("recombine_first", "mutate_first"))
+        object.__setattr__(self, "categorical", tuple(int(i) for i in self.categorical))
+        for name in ("key", "genotype"):
+            if getattr(self, name) is not None and not callable(getattr(self, name)):
+                raise ValueError(f"{name}: expected a callable genes -> hashable, or None")
 
 
 @dataclass(frozen=True)
@@ -177,10 +212,13 @@ class GAResult:
         Its fitness.
     history : dict of per-generation arrays
         Generation 0 is the initial population: "best", "mean", "step",
-        "seconds", and "monitor" when a monitor callable was given.
+        "seconds", "restart" (1 where the children were drawn anew), and
+        "monitor" when a monitor callable was given.
     generations, evaluations, seconds, stop_reason
         Counts, wall time and why it stopped ("generations", "max_seconds",
         "target", "converged").
+    population : (population, genes) array or None
+        The last generation (:func:`evolve`).
     """
 
     best: np.ndarray
@@ -190,11 +228,12 @@ class GAResult:
     evaluations: int
     seconds: float
     stop_reason: str
+    population: np.ndarray | None = field(default=None, repr=False)
 
 
 def _mutation_sigma(pop, step, width, opts):
     """Per-gene Gaussian sigma: step x (bound width, blended with spread)."""
-    if opts.adapt == "decay":
+    if opts.adapt in ("decay", "fixed"):
         return step * width
     spread = pop.std(axis=0)
     scale = opts.spread_weight * spread + (1 - opts.spread_weight) * width
@@ -217,10 +256,18 @@ def _recombine(pop, pairs, opts, rng):
     return children[: opts.population - opts.elite]
 
 
-def _mutate(children, pop, step, lower, upper, opts, rng):
+def _mutate(children, pop, step, lower, upper, opts, rng, reset_prob=None):
     """Mutation with the current step, then repair into the bounds."""
     if opts.mutation == "correlated":
         children = mut_correlated(children, pop, step, rng)
+    elif opts.mutation == "reset":
+        cat = np.zeros(children.shape[-1], bool)
+        cat[list(opts.categorical)] = True
+        p = opts.reset_prob if reset_prob is None else reset_prob
+        reset = (rng.random(children.shape) < p) & cat
+        children = np.where(reset, lower + (upper - lower) * rng.random(children.shape), children)
+        sigma = _mutation_sigma(pop, step, upper - lower, opts)
+        children = np.where(cat, children, children + sigma * rng.standard_normal(children.shape))
     else:
         sigma = _mutation_sigma(pop, step, upper - lower, opts)
         children = mut_gaussian(children, sigma, opts.mut_prob, rng)
@@ -235,6 +282,8 @@ def _parent_fitness(fit, pairs, n_child):
 
 def _adapt_step(step, child_fit, parent_fit, best, opts):
     """New mutation step after one generation."""
+    if opts.adapt == "fixed":
+        return step
     if opts.adapt == "decay":
         return step * opts.decay
     if opts.adapt == "elite":
@@ -276,14 +325,39 @@ def _check(lower, upper, opts):
     if opts.population < opts.elite + 2 or opts.elite < 0:
         raise ValueError(f"population={opts.population} must be >= elite + 2 "
                          f"(elite={opts.elite})")
-    if (opts.crossover not in CROSSOVERS or opts.adapt not in ("one_fifth", "elite", "decay")
-            or opts.mutation not in ("gaussian", "correlated")):
-        raise ValueError(f"crossover must be one of {sorted(CROSSOVERS)}, adapt 'elite', "
-                         "'one_fifth' or 'decay', mutation 'gaussian' or 'correlated'")
     return lower, upper
 
 
-def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, **options):
+def _children(pop, fit, step, lower, upper, opts, rng):
+    """Selection, then recombination and mutation in ``opts.order``, then niching
+    and the restart rule; returns the children and the parent pairs."""
+    pairs = _select(fit, opts, rng)                                       # selection
+    if opts.order == "mutate_first":
+        parents = _mutate(pop[pairs.ravel()], pop, step, lower, upper, opts, rng)
+        children = _recombine(parents, np.arange(len(parents)).reshape(-1, 2), opts, rng)
+    else:
+        children = _mutate(_recombine(pop, pairs, opts, rng), pop, step, lower, upper, opts, rng)
+    keep = sel_best(fit, opts.elite)
+    if opts.key is not None:                                              # niching
+        taken = {opts.key(g) for g in pop[keep]}
+        for i in range(len(children)):
+            for _ in range(opts.retries):
+                if opts.key(children[i]) not in taken:
+                    break
+                children[i] = _mutate(children[i:i + 1], pop, step, lower, upper, opts, rng,
+                                      max(opts.reset_prob, 0.5))[0]
+            taken.add(opts.key(children[i]))
+    restart = False
+    if opts.genotype is not None:                                         # restart
+        kinds = {opts.genotype(g) for g in np.concatenate([pop[keep], children])}
+        restart = len(kinds) < opts.min_genotypes
+        if restart:
+            children = init_uniform(lower, upper, len(children), rng)
+    return children, pairs, restart
+
+
+def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callback=None,
+           **options):
     """Minimise ``evaluate`` with robocal's genetic algorithm (module docstring).
 
     Parameters
@@ -299,6 +373,9 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, **optio
         validation error).
     initial : array_like, (k, genes), optional
         Individuals placed in the initial population (the rest uniform).
+    callback : callable, optional
+        ``callback(generation, population, fitness)`` after every generation
+        (0 = the initial one), e.g. to record the population or show progress.
     **options
         Fields of :class:`GAOptions`.
 
@@ -334,14 +411,15 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, **optio
     fit = np.asarray(evaluate(pop), float)
     step, evaluations = opts.step, opts.population
     hist = {"best": [fit.min()], "mean": [fit.mean()], "step": [step],
-            "seconds": [time.perf_counter() - t0]}
+            "seconds": [time.perf_counter() - t0], "restart": [0]}
     if monitor is not None:
         hist["monitor"] = [float(monitor(pop[np.argmin(fit)]))]
+    if callback is not None:
+        callback(0, pop, fit)
     gen, reason = 0, _stop_reason(0, 0.0, hist["best"], step, opts, generations)
     while reason is None:
-        pairs = _select(fit, opts, rng)                                   # selection
-        children = _recombine(pop, pairs, opts, rng)                      # recombination
-        children = _mutate(children, pop, step, lower, upper, opts, rng)  # mutation
+        children, pairs, restart = _children(pop, fit, step, lower, upper, opts, rng)
+        hist["restart"].append(int(restart))
         child_fit = np.asarray(evaluate(children), float)                 # evaluation
         evaluations += len(children)
         step = _adapt_step(step, child_fit, _parent_fitness(fit, pairs, len(children)),
@@ -350,12 +428,14 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, **optio
         gen += 1
         seconds = time.perf_counter() - t0
         _record(hist, fit, step, seconds, monitor, pop)
+        if callback is not None:
+            callback(gen, pop, fit)
         reason = _stop_reason(gen, seconds, hist["best"], step, opts, generations)
     i = int(np.argmin(fit))
     return GAResult(best=pop[i].copy(), fitness=float(fit[i]),
                     history={k: np.asarray(v) for k, v in hist.items()},
                     generations=gen, evaluations=evaluations,
-                    seconds=time.perf_counter() - t0, stop_reason=reason)
+                    seconds=time.perf_counter() - t0, stop_reason=reason, population=pop)
 
 
 def _record(hist, fit, step, seconds, monitor, pop):

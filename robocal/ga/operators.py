@@ -253,7 +253,8 @@ def one_fifth_rule(step, success_rate, target=0.2, factor=0.85):
 
 
 #: robocal's GA (evolve): crossover name -> operator (read-only).
-CROSSOVERS = MappingProxyType({"blend": cx_blend, "line": cx_line, "sbx": cx_sbx})
+CROSSOVERS = MappingProxyType({"blend": cx_blend, "line": cx_line, "sbx": cx_sbx,
+                               "uniform": cx_uniform})
 
 
 def mapped(fitness_one, map=map):

@@ -1,7 +1,7 @@
-"""Feed-forward networks (torch): the paper's MLP and its training, networks
-trained in batches, the network search, sequence models and a Gaussian process.
+"""Feed-forward networks (torch): the paper's MLP and its training, many
+networks trained at once in compiled code, the network search, sequence
+models and a Gaussian process.
 """
-from .batched import BatchedNetworks, batch_key, train_batched, train_sequential
 from .gp import GaussianProcess, coverage, ensemble_spread, fit_gp, rbf_kernel
 from .mlp import (
                   NetworkConfig,
@@ -13,6 +13,7 @@ from .mlp import (
                   torch_generator,
                   train_network,
 )
+from .population import Population, train_population
 from .search import SearchResult, SearchSpace, search_networks, split_validation
 from .sequence import (
                   SequenceModel,
@@ -22,4 +23,7 @@ from .sequence import (
                   sequence_windows,
 )
 
-__all__ = ['batch_key', 'BatchedNetworks', 'build_mlp', 'commanded_directions', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse_axis_mm2', 'NetworkConfig', 'Normalizer', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_sequential', 'TrainedNetwork', 'TrainingHistory']
+#: Earlier name of :func:`train_population` (the networks of a deep ensemble).
+train_batched = train_population
+
+__all__ = ['build_mlp', 'commanded_directions', 'coverage', 'direction_features', 'ensemble_spread', 'fit_gp', 'fit_sequence', 'GaussianProcess', 'mse_axis_mm2', 'NetworkConfig', 'Normalizer', 'Population', 'rbf_kernel', 'search_networks', 'SearchResult', 'SearchSpace', 'sequence_windows', 'SequenceModel', 'split_validation', 'torch_generator', 'train_batched', 'train_network', 'train_population', 'TrainedNetwork', 'TrainingHistory']

@@ -8,7 +8,7 @@ marginal likelihood; :meth:`GaussianProcess.predict` returns a mean and a
 standard deviation per output. :func:`coverage` checks the uncertainty: the
 fraction of held-out truths inside the 1 sigma and 2 sigma bands should be
 near 68.3 % and 95.4 %. :func:`ensemble_spread` gives the same two numbers
-for a deep ensemble (:func:`robocal.nn.train_batched`) for comparison.
+for a deep ensemble (:func:`robocal.nn.train_population`) for comparison.
 
 The outputs share the kernel hyperparameters and are standardised
 separately. Units: inputs as given (e.g. sin/cos of joints), outputs in mm.
@@ -148,7 +148,7 @@ def coverage(truth, mean, std, k=(1.0, 2.0)) -> dict:
 def ensemble_spread(networks, x) -> tuple:
     """Mean and standard deviation (N, m) over the members of a deep ensemble.
 
-    ``networks`` is a :class:`robocal.nn.BatchedNetworks` (or anything whose
+    ``networks`` is a :class:`robocal.nn.Population` (or anything whose
     ``predict(x)`` returns (B, N, m)); ``x`` (N, d).
     """
     preds = np.asarray(networks.predict(check_matrix("x", x)))

@@ -17,25 +17,24 @@ over the output columns) of its network trained *to convergence* -- the
 stopping rule of :func:`robocal.train_network` (a holdout carved from the
 training rows, patience, best weights restored; the ``epochs`` gene is the
 cap) -- on validation rows the caller carves from the training data, never
-a test error. A generation's networks are grouped by batch size (and
-:func:`robocal.nn.batch_key`) and each group trains as one batched
-model (members of different depths, widths and activations together). The groups
-are the tasks of :func:`robocal.parallel.run_tasks`: ``executor=`` (a
-``concurrent.futures`` executor or a ``dask.distributed.Client``) spreads a
-generation over processes or a cluster (``max_group`` splits large groups into
-more tasks); a ``map``-like callable (``map=pool.map``) still works. Each configuration
+a test error. A generation's new networks train in the compiled trainer
+(:func:`robocal.nn.train_population`, the networks ``train_network`` gives,
+several at a time). ``executor=`` (a ``concurrent.futures`` executor or a
+``dask.distributed.Client``) spreads them over processes or a cluster in
+tasks of at most ``max_group`` networks (:func:`robocal.parallel.run_tasks`);
+a ``map``-like callable (``map=pool.map``) works too. Each configuration
 trains with its own seed, drawn from the search's ``rng`` (a stream of seeds
 split off it, :func:`robocal.parallel.task_seeds`) when the configuration
 first appears, in population order, before any task is sent out; so its
-fitness does not depend on the executor (nor, beyond ~1e-9 of batched
-arithmetic, on the grouping), the same ``rng`` gives the same search and
-another ``rng`` another one, and configurations seen before are not trained
-again.
+fitness depends neither on the executor nor on the grouping, the same ``rng``
+gives the same search and another ``rng`` another one, and configurations
+seen before are not trained again.
 
-The GA (:func:`search_networks`) keeps the paper's operator order (Sect. 2
-pseudocode: selection, mutation, recombination) and is built not to collapse
-onto copies of its best individual, which a mutation tied to the population's
-spread does on a genome of categories:
+The search is :func:`robocal.ga.evolve`, the package's one GA loop, in a
+configuration that keeps the paper's operator order (Sect. 2 pseudocode:
+selection, mutation, recombination) and does not collapse onto copies of its
+best individual, which a mutation tied to the population's spread does on a
+genome of categories:
 
 * **categorical genes mutate by random reset** (a new uniformly drawn choice
   with probability ``p_reset``), numeric genes by a Gaussian of fixed width
@@ -45,7 +44,7 @@ spread does on a genome of categories:
   times), so a generation holds distinct networks;
 * **restarts**: when the population holds fewer than ``min_genotypes``
   distinct categorical genotypes (layers, activation, optimizer, loss, batch
-  size, range), everything but the elite is drawn anew.
+  size, range), all children are drawn anew.
 
 Per generation the history records the diversity: distinct categorical
 genotypes, distinct configurations and the mean spread (standard deviation)
@@ -55,16 +54,17 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .._validate import check_float, check_int, check_rng
-from ..ga.operators import sel_best, sel_tournament
+from ..ga.algorithm import evolve
 from ..parallel import _check_executor, run_tasks, task_seeds
 from . import mlp as N
-from .batched import batch_key, train_batched
+from .population import train_population
 
 log = logging.getLogger(__name__)
 
@@ -238,25 +238,23 @@ class SearchSpace:
 
 # --------------------------------------------------------------------------- fitness
 def train_fitness(task) -> list:
-    """Train a group of configurations to convergence and score them.
+    """Train configurations to convergence and score them.
 
-    ``task`` = ``(x, y, x_val, y_val, configs, seeds, num_threads)``; the
-    configurations share :func:`robocal.nn.batch_key` and train as one
-    batched model (each with its own stopping rule). Returns one dict per
-    configuration: ``fitness`` (validation MSE, mean squared distance, mm^2;
-    :data:`PENALTY` when not finite), ``train_mse`` (the fitted rows, same
-    unit), ``epochs`` run, ``best_epoch``, ``stop_reason`` and the training
-    ``seed``. A module-level function, so a process pool can run it.
+    ``task`` = ``(x, y, x_val, y_val, configs, seeds, num_threads)``. Returns
+    one dict per configuration: ``fitness`` (validation MSE, mean squared
+    distance, mm^2; :data:`PENALTY` when not finite), ``train_mse`` (the fitted
+    rows, same unit), ``epochs`` run, ``best_epoch``, ``stop_reason`` and the
+    training ``seed``. A module-level function, so a process pool can run it.
     """
     x, y, x_val, y_val, configs, seeds, threads = task
-    nets = train_batched(x, y, list(configs), rng=list(seeds), num_threads=threads)
-    pred = nets.predict(x_val)
-    err = np.mean(np.sum((pred - y_val[None]) ** 2, axis=-1), axis=-1)
+    nets = train_population(x, y, list(configs), rng=list(seeds), num_threads=threads)
     out = []
-    for e, h, seed in zip(err, nets.histories, seeds):
+    for net, seed in zip(nets, seeds):
+        h = net.history
+        e = float(np.mean(np.sum((net.predict(x_val) - y_val) ** 2, axis=-1)))
         best = h.best_epoch if 0 <= h.best_epoch < h.epochs else h.epochs - 1
         train = float(h.train_mse_axis_mm2[best]) * y.shape[1]
-        out.append({"fitness": float(e) if np.isfinite(e) else PENALTY,
+        out.append({"fitness": e if np.isfinite(e) else PENALTY,
                     "train_mse": train if np.isfinite(train) else PENALTY,
                     "epochs": h.epochs, "best_epoch": int(h.best_epoch),
                     "stop_reason": h.stop_reason, "seed": int(seed)})
@@ -283,49 +281,36 @@ def split_validation(x, y, val_fraction: float = 0.2, rng=None):
     return x[tr], y[tr], x[va], y[va]
 
 
-def _groups(todo, max_group):
-    """Configurations -> batched groups: one per (batch_key, batch size), in
-    chunks of at most ``max_group`` members (groups and members in the order
-    the configurations come)."""
-    groups: dict = {}
-    for c in todo:   # one batched model per batch size (no padded rows); depths mix
-        groups.setdefault((batch_key(c), c.batch_size), []).append(c)
-    out = []
-    for g in groups.values():
-        step = len(g) if max_group is None else max_group
-        out += [tuple(g[i:i + step]) for i in range(0, len(g), step)]
-    return out
-
-
 class _Fitness:
-    """Decode, group, run the groups as tasks, cache: the fitness of a whole population at once."""
+    """Decode, train the new configurations as tasks, cache: a population's fitness at once."""
 
     def __init__(self, space, data, seeds, map_fn, executor, threads, max_group):
         self.space, self.data, self.seeds, self.map = space, data, seeds, map_fn
         self.executor, self.threads, self.max_group = executor, threads, max_group
         self.cache: dict = {}
         self.seed: dict = {}      # NetworkConfig -> its training seed
-        self.generation = 0
+        self.new: list = []       # networks trained per call
 
-    def __call__(self, configs) -> tuple[np.ndarray, int]:
+    def __call__(self, genes) -> np.ndarray:
+        configs = self.space.decode_population(genes)
         todo = list(dict.fromkeys(c for c in configs if c not in self.cache))  # first seen first
         # one seed per new configuration, drawn here (in this process, in population order)
-        # from the search's seed stream: independent of executors, grouping and repr
+        # from the search's seed stream: independent of executors and grouping
         self.seed.update(zip(todo, (int(s) for s in task_seeds(self.seeds, len(todo)))))
-        groups = _groups(todo, self.max_group)
+        step = max(1, len(todo)) if self.max_group is None else self.max_group
+        groups = [tuple(todo[i:i + step]) for i in range(0, len(todo), step)]
         tasks = [(*self.data, g, tuple(self.seed[c] for c in g), self.threads) for g in groups]
         if self.map is not None:
             results = self.map(train_fitness, tasks)
         else:
-            names = [f"generation {self.generation}, group {k + 1} of {len(groups)} "
-                     f"({len(g)} networks, batch size {g[0].batch_size}, first {g[0]!r})"
-                     for k, g in enumerate(groups)]
+            names = [f"generation {len(self.new)}, networks {k * step + 1}-{k * step + len(g)} "
+                     f"(first {g[0]!r})" for k, g in enumerate(groups)]
             results = run_tasks(train_fitness, [(t,) for t in tasks], self.executor, names=names,
-                                num_threads=None)   # train_batched sets the threads itself
+                                num_threads=1)
         for group, records in zip(groups, results):
             self.cache.update(zip(group, records))
-        self.generation += 1
-        return np.array([self.cache[c]["fitness"] for c in configs]), len(todo)
+        self.new.append(len(todo))
+        return np.array([self.cache[c]["fitness"] for c in configs])
 
 
 # --------------------------------------------------------------------------- the search
@@ -390,27 +375,6 @@ def _search_data(x, y, x_val, y_val, val_fraction, rng):
     return x, y, x_val, y_val
 
 
-def _mutate(genes, space, p_reset, sigma, rng):
-    """Random reset of categorical genes (prob. ``p_reset`` each), a fixed-width
-    Gaussian on the numeric ones (reflected into [0, 1])."""
-    g = genes.copy()
-    cat = np.zeros(g.shape[-1], bool)
-    cat[space.categorical] = True
-    reset = (rng.random(g.shape) < p_reset) & cat
-    g = np.where(reset, rng.random(g.shape), g)
-    g = np.where(cat, g, g + sigma * rng.standard_normal(g.shape))
-    g = np.abs(g)
-    g = np.where(g > 1.0, 2.0 - g, g)
-    return np.clip(g, 0.0, 1.0)
-
-
-def _recombine(parents, rng):
-    """Uniform crossover of consecutive pairs: each gene from either parent."""
-    a, b = parents[0::2], parents[1::2]
-    swap = rng.random(a.shape) < 0.5
-    return np.concatenate([np.where(swap, b, a), np.where(swap, a, b)])
-
-
 def _diversity(space, pop, configs) -> tuple[int, int, float]:
     return (len({space.genotype(c) for c in configs}), len(set(configs)),
             float(np.mean(pop.std(axis=0))))
@@ -419,16 +383,17 @@ def _diversity(space, pop, configs) -> tuple[int, int, float]:
 def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpace(), rng=None, *,
                     population: int = 16, generations: int = 8, executor=None, map=None,
                     max_group: int | None = None, initial=(),
-                    val_fraction: float = 0.2, num_threads: int | None = 1, elite: int = 2,
+                    val_fraction: float = 0.2, num_threads: int | None = None, elite: int = 2,
                     tournsize: int = 3, p_reset: float = 0.15, sigma: float = 0.1,
                     retries: int = 5, min_genotypes: int | None = None,
                     max_seconds: float | None = None, callback=None) -> SearchResult:
     """GA search of network hyperparameters minimising the validation MSE.
 
-    Each generation: tournament **selection** of parents, **mutation** (random
-    reset of categorical genes, fixed Gaussian on the numeric ones), uniform
-    **recombination**, duplicate children mutated again, then the ``elite``
-    best of the old population join the children. Every network trains to
+    :func:`robocal.ga.evolve` with, per generation: tournament **selection** of
+    parents, **mutation** (random reset of categorical genes, fixed Gaussian on
+    the numeric ones), uniform **recombination**, duplicate children mutated
+    again, a restart when the genotypes run out, then the ``elite`` best of
+    the old population join the children. Every network trains to
     convergence (the stopping rule of ``space.base``; the epochs gene caps it).
 
     Parameters
@@ -446,7 +411,7 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
     population, generations : int
         GA sizes (the paper: 30 individuals, 500 generations).
     executor : concurrent.futures.Executor, dask.distributed.Client or None
-        Where a generation's groups of networks train (one task per group, see
+        Where a generation's new networks train (tasks of ``max_group``, see
         :func:`robocal.parallel.run_tasks`); ``None``: in this process. For a
         process pool use ``ProcessPoolExecutor(mp_context=multiprocessing.get_context("spawn"))``
         (spawn, not fork: a forked child of a process that has run torch can
@@ -460,14 +425,14 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
         Instead of ``executor``: a ``map(function, tasks)``-like callable
         (e.g. ``pool.map``); not both.
     max_group : int, optional
-        At most this many networks per batched task (default: one task per
-        batch size). Smaller groups give an executor more tasks to spread;
-        the batched training of a member equals its own training to ~1e-9,
-        so results depend (at that level) on ``max_group``, never on the executor.
+        At most this many networks per task (default: one task per
+        generation). Smaller groups give an executor more tasks to spread;
+        the results depend neither on it nor on the executor.
     initial : sequence of NetworkConfig
         Configurations placed in the first population.
     num_threads : int or None
-        Torch threads per batched training.
+        Networks a task trains side by side (threads of
+        :func:`robocal.nn.train_population`); ``None``: one per CPU.
     elite, tournsize : int
         Individuals kept unchanged; tournament size of the selection.
     p_reset, sigma : float
@@ -476,7 +441,7 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
     retries : int
         Extra mutations of a child that duplicates another configuration.
     min_genotypes : int, optional
-        Restart (re-draw all but the elite) when fewer distinct categorical
+        Restart (draw all children anew) when fewer distinct categorical
         genotypes remain; default ``max(2, population // 4)``.
     max_seconds : float, optional
         Stop after the generation that passes this wall time.
@@ -503,13 +468,11 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
     p_reset, sigma = check_float(p_reset, "p_reset"), check_float(sigma, "sigma")
     max_seconds = check_float(max_seconds, "max_seconds", 0, strict=True, allow_none=True)
     data = _search_data(x, y, x_val, y_val, check_float(val_fraction, "val_fraction"), rng)
-    if elite < 0 or population < max(2, elite + 1):
-        raise ValueError(f"population: expected at least max(2, elite + 1) = {max(2, elite + 1)} "
+    if population < max(2, elite + 2):
+        raise ValueError(f"population: expected at least max(2, elite + 2) = {max(2, elite + 2)} "
                          f"individuals (elite {elite}), got {population}")
-    if generations < 0:
-        raise ValueError(f"generations: expected an integer >= 0, got {generations}")
-    if not (0 <= p_reset <= 1 and sigma >= 0):
-        raise ValueError(f"p_reset, sigma: expected 0 <= p_reset <= 1 and sigma >= 0, "
+    if not (0 <= p_reset <= 1 and sigma > 0):
+        raise ValueError(f"p_reset, sigma: expected 0 <= p_reset <= 1 and sigma > 0, "
                          f"got {p_reset}, {sigma}")
     min_genotypes = max(2, population // 4) if min_genotypes is None else int(min_genotypes)
     if executor is not None and map is not None:
@@ -518,60 +481,39 @@ def search_networks(x, y, x_val=None, y_val=None, space: SearchSpace = SearchSpa
         _check_executor(executor)
     if max_group is not None and (int(max_group) != max_group or max_group < 1):
         raise ValueError(f"max_group: expected None or an integer >= 1, got {max_group!r}")
+    threads = os.cpu_count() or 1 if num_threads is None else check_int(num_threads, "num_threads",
+                                                                         minimum=1)
     seeds = np.random.default_rng(int(rng.integers(2**62)))   # the training seeds' own stream
-    fitness = _Fitness(space, data, seeds, map, executor, num_threads,
+    fitness = _Fitness(space, data, seeds, map, executor, threads,
                        None if max_group is None else int(max_group))
-
-    pop = rng.random((population, space.n_genes))
-    if len(initial):
-        start = np.array([space.encode(c) for c in initial])[:population]
-        pop[: len(start)] = start
-    configs = space.decode_population(pop)
-    fit, new = fitness(configs)
     hist = {k: [] for k in ("best", "median", "new", "seconds", "genotypes", "distinct",
-                            "spread", "restart", "converged")}
+                            "spread", "converged")}
 
-    def record(restart):
+    def record(gen, pop, fit):
+        configs = space.decode_population(pop)
         n_geno, n_distinct, spread = _diversity(space, pop, configs)
         conv = np.mean([fitness.cache[c]["stop_reason"] == "plateau" for c in configs])
-        for k, v in (("best", fit.min()), ("median", np.median(fit)), ("new", new),
+        for k, v in (("best", fit.min()), ("median", np.median(fit)), ("new", fitness.new[-1]),
                      ("seconds", time.perf_counter() - t0), ("genotypes", n_geno),
-                     ("distinct", n_distinct), ("spread", spread), ("restart", int(restart)),
-                     ("converged", conv)):
+                     ("distinct", n_distinct), ("spread", spread), ("converged", conv)):
             hist[k].append(v)
-        log.info("generation %d: %d new networks, best %.4g, %d genotypes", len(hist["best"]) - 1,
-                 new, fit.min(), n_geno)
+        log.info("generation %d: %d new networks, best %.4g, %d genotypes", gen,
+                 fitness.new[-1], fit.min(), n_geno)
         if callback is not None:
-            callback(len(hist["best"]) - 1, hist)
+            callback(gen, hist)
 
-    record(False)
-    for _ in range(generations):
-        if max_seconds is not None and time.perf_counter() - t0 >= max_seconds:
-            break
-        n_child = population - elite
-        parents = pop[sel_tournament(fit, n_child + n_child % 2, tournsize, rng)]   # selection
-        children = _mutate(parents, space, p_reset, sigma, rng)                       # mutation
-        children = _recombine(children, rng)[:n_child]                                # recombination
-        keep = sel_best(fit, elite)
-        taken = set(configs[i] for i in keep)
-        for i in range(n_child):                                 # niching: distinct children
-            c = space.decode(children[i])
-            for _ in range(retries):
-                if c not in taken:
-                    break
-                children[i] = _mutate(children[i], space, max(p_reset, 0.5), sigma, rng)
-                c = space.decode(children[i])
-            taken.add(c)
-        pop = np.concatenate([pop[keep], children])
-        configs = space.decode_population(pop)
-        restart = _diversity(space, pop, configs)[0] < min_genotypes
-        if restart:                                              # restart all but the elite
-            pop[elite:] = rng.random((population - elite, space.n_genes))
-            configs = space.decode_population(pop)
-        fit, new = fitness(configs)
-        record(restart)
-    best = configs[int(np.argmin(fit))]
+    k = space.n_genes
+    res = evolve(fitness, np.zeros(k), np.ones(k), rng=rng, callback=record,
+                 initial=[space.encode(c) for c in initial][:population] or None,
+                 population=population, generations=generations, max_seconds=max_seconds,
+                 patience=None, elite=elite, tournsize=tournsize, order="mutate_first",
+                 crossover="uniform", alpha=0.5, cx_prob=1.0, mutation="reset", adapt="fixed",
+                 step=sigma, spread_weight=0.0, categorical=tuple(space.categorical),
+                 reset_prob=p_reset, key=space.decode, retries=retries,
+                 genotype=lambda g: space.genotype(space.decode(g)), min_genotypes=min_genotypes)
+    best = space.decode(res.best)
     seen = sorted(((c, r["fitness"]) for c, r in fitness.cache.items()), key=lambda kv: kv[1])
     history = {k: np.asarray(v) for k, v in hist.items()}
+    history["restart"] = res.history["restart"]
     return SearchResult(best, float(fitness.cache[best]["fitness"]), fitness.seed[best], history,
-                        tuple(seen), dict(fitness.cache), pop, time.perf_counter() - t0)
+                        tuple(seen), dict(fitness.cache), res.population, time.perf_counter() - t0)

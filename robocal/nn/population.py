@@ -48,14 +48,16 @@ def compiled(config: N.NetworkConfig) -> bool:
 
 @numba.njit(**JIT)
 def _act(code, z):
-    if code == 1:
-        return math.tanh(z)
+    if code == 1:          # one exp instead of libm's tanh (3x slower), within 1e-16 of it
+        if z > 20.0 or z < -20.0:
+            return 1.0 if z > 0.0 else -1.0
+        return 1.0 - 2.0 / (math.exp(2.0 * z) + 1.0)
     if code == 2:
         return z if z > 0.0 else 0.0
     if code == 3:
         return 1.0 / (1.0 + math.exp(-z))
     if code == 4:
-        return z if z > 0.0 else math.expm1(z)
+        return z if z > 0.0 else math.exp(z) - 1.0
     if code == 5:
         return z if z > 20.0 else math.log1p(math.exp(z))
     return z
@@ -191,10 +193,11 @@ def _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, rows,
 
 @numba.njit(**JIT)
 def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, yscale,
-           xv, yv, ylow, fr0, hist):
+           xv, yv, ylow, fr0, hist, full):
     """Train one network in place (``p`` ends with the kept weights); fills
-    ``hist`` (4, epochs) with loss, train, holdout and validation MSE per epoch.
-    Returns (epochs run, best epoch, reason code)."""
+    ``hist`` (4, epochs) with loss, train, holdout and validation MSE per epoch
+    (without ``full`` the train MSE of the kept weights only, when a holdout
+    decides). Returns (epochs run, best epoch, reason code)."""
     lr0, decay, min_lr, min_delta = hyper[0], hyper[1], hyper[2], hyper[3]
     batch, decay_steps, epochs, patience = ints[0], ints[1], ints[2], ints[3]
     L = sizes.shape[0] - 1
@@ -224,7 +227,9 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
             step += 1
         run = epoch + 1
         hist[0, epoch] = total / batches
-        hist[1, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, pre, out, yscale, ylow, fr0, False)
+        if full or held.shape[0] == 0:
+            hist[1, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, pre, out, yscale,
+                                  ylow, fr0, False)
         hist[2, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, held, pre, out, yscale, ylow, fr0, False)
         hist[3, epoch] = _mse(p, sizes, woffs, aoffs, acts, xv, yv, vrows, pre, out, yscale, ylow, fr0, True)
         score = hist[2, epoch] if held.shape[0] else hist[1, epoch]
@@ -243,6 +248,9 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
         best_epoch = run - 1
     elif have_best:
         p[:] = best_p
+    if not full and held.shape[0] and best_epoch >= 0:
+        hist[1, best_epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, pre, out, yscale,
+                                   ylow, fr0, False)
     return run, best_epoch, reason
 
 
@@ -275,7 +283,7 @@ class Population:
         return np.stack([n.predict(x) for n in self.networks])
 
 
-def _prepared(x, y, config, seed, x_val, y_val):
+def _prepared(x, y, config, seed, x_val, y_val, full=True):
     """The draws of :func:`robocal.nn.mlp.fit_network` and the kernel's arguments."""
     gen, fit, held = N.training_draws(len(x), config, seed)
     model = N.build_mlp(x.shape[1], y.shape[1], config, gen)
@@ -297,7 +305,7 @@ def _prepared(x, y, config, seed, x_val, y_val):
             perms.numpy(), np.asarray(yn._scale, float),
             xn.transform(x_val) if len(x_val) else x_val, np.asarray(y_val, float),
             np.asarray(yn.low, float), float(config.norm_range[0]),
-            np.full((4, config.epochs), np.nan))
+            np.full((4, config.epochs), np.nan), full)
     return args, (model, layers, xn, yn, held)
 
 
@@ -305,7 +313,7 @@ def _finish(config, args, keep, result, has_val) -> N.TrainedNetwork:
     """The kernel's weights and record as a :class:`robocal.TrainedNetwork`."""
     model, layers, xn, yn, held = keep
     run, best_epoch, code = result
-    p, hist = args[0], args[-1][:, :run]
+    p, hist = args[0], args[-2][:, :run]
     at = 0
     with torch.no_grad():
         for m in layers:
@@ -320,16 +328,17 @@ def _finish(config, args, keep, result, has_val) -> N.TrainedNetwork:
 
 
 def _one(job):
-    x, y, config, seed, x_val, y_val = job
+    x, y, config, seed, x_val, y_val, full = job
     if not compiled(config):
         return N.train_network(x, y, config, seed, x_val, y_val)
     with N.torch_threads(1):
-        args, keep = _prepared(x, y, config, seed, x_val, y_val)
+        args, keep = _prepared(x, y, config, seed, x_val, y_val, full)
     return _finish(config, args, keep, _train(*args), x_val is not None)
 
 
 def train_population(x, y, configs, rng=None, x_val=None, y_val=None, *,
-                     n_members: int | None = None, num_threads: int = 2) -> Population:
+                     n_members: int | None = None, num_threads: int = 2,
+                     history: bool = True) -> Population:
     """Train every configuration on ``(x, y)``, each to its own stop; the networks of
     ``[train_network(x, y, c, rng=s, x_val=x_val, y_val=y_val) for c, s in zip(configs, seeds)]``.
 
@@ -349,6 +358,10 @@ def train_population(x, y, configs, rng=None, x_val=None, y_val=None, *,
         Members when ``configs`` is a single configuration and ``rng`` no sequence.
     num_threads : int
         Networks trained side by side (threads); the numbers do not depend on it.
+    history : bool
+        ``False`` records the training MSE only for the kept weights (NaN at
+        the other epochs) when a holdout decides the stop: a quarter less
+        work, for a search that needs no curves.
 
     Returns
     -------
@@ -386,7 +399,7 @@ def train_population(x, y, configs, rng=None, x_val=None, y_val=None, *,
             raise ValueError(f"rng: expected {len(configs)} member seeds, got {len(seeds)}")
     else:
         seeds = [int(s) for s in np.random.default_rng(rng).integers(2**63, size=len(configs))]
-    jobs = [(x, y, c, s, x_val, y_val) for c, s in zip(configs, seeds)]
+    jobs = [(x, y, c, s, x_val, y_val, bool(history)) for c, s in zip(configs, seeds)]
     threads = max(1, min(int(num_threads), len(jobs)))
     if threads == 1:
         return Population(tuple(map(_one, jobs)))

@@ -247,7 +247,8 @@ def train_fitness(task) -> list:
     training ``seed``. A module-level function, so a process pool can run it.
     """
     x, y, x_val, y_val, configs, seeds, threads = task
-    nets = train_population(x, y, list(configs), rng=list(seeds), num_threads=threads)
+    nets = train_population(x, y, list(configs), rng=list(seeds), num_threads=threads,
+                            history=False)
     out = []
     for net, seed in zip(nets, seeds):
         h = net.history

@@ -7,7 +7,8 @@
   first proves the peers compute the same poses, then :func:`fk_rates`
   times full 4x4 poses on the same joints.
 * The optimiser race (:func:`optimiser_race`, from :mod:`peers`).
-* Network training: batched against sequential (:func:`training_speedup`).
+* Network training: the compiled population trainer against the per-network torch loop
+  (:func:`training_speedup`).
 
 Peers are optional (``pip install -r requirements-bench.txt``) and imported
 lazily; a missing one is left out with a logging warning.  Units:
@@ -239,32 +240,36 @@ def thread_settings() -> dict:
 
 # --------------------------------------------------------------------------- training
 def _compare(x, y, config, seeds, repeats):
-    """(sequential s, batched s, largest weight difference), timed in alternation."""
-    from robocal.nn.batched import train_batched, train_sequential
+    """(per-network torch s, compiled population s, largest weight difference), timed in alternation."""
+    from robocal.nn.mlp import train_network
+    from robocal.nn.population import train_population
     warm = dataclasses.replace(config, epochs=1)
-    train_sequential(x, y, warm, rng=seeds[:1], num_threads=1)   # untimed warm-up of torch
-    train_batched(x, y, warm, rng=seeds[:1], num_threads=1)
+    train_network(x, y, warm, rng=seeds[0])                       # untimed warm-up of torch
+    train_population(x, y, warm, rng=seeds[:2])                   # ... and of the compiled kernel
     seq_t = bat_t = np.inf
     for _ in range(repeats):
         t = time.perf_counter()
-        seq = train_sequential(x, y, config, rng=seeds, num_threads=1)
+        seq = [train_network(x, y, config, rng=s) for s in seeds]
         seq_t = min(seq_t, time.perf_counter() - t)
         t = time.perf_counter()
-        bat = train_batched(x, y, config, rng=seeds, num_threads=1)
+        bat = train_population(x, y, config, rng=seeds, num_threads=os.cpu_count() or 1)
         bat_t = min(bat_t, time.perf_counter() - t)
-    diff = max(float((p - r).detach().abs().max()) for i, net in enumerate(seq)
-               for p, r in zip(net.model.parameters(), bat.member(i).model.parameters()))
+    diff = max(float((p - r).detach().abs().max()) for a, b in zip(seq, bat)
+               for p, r in zip(a.model.parameters(), b.model.parameters()))
     return seq_t, bat_t, diff
 
 
 def training_speedup(*, hidden=((50, 50), (16, 16)), members: int = 30, epochs: int = 20,
                      repeats: int = 3, dtype: str = "float64", rng=0) -> dict:
-    """Batched against sequential training of ``members`` paper networks, per hidden layout.
+    """The compiled population trainer against the per-network torch loop, per hidden layout.
 
-    Data: the paper's 315 training poses of the KR6 R900 (ideal -> measured
-    flange positions, mm); member seeds drawn from ``rng``; one torch thread;
-    best of ``repeats`` alternated runs.  Returns hidden -> {"sequential" s,
-    "batched" s, "ratio" sequential/batched, "max_weight_diff"}.
+    ``members`` paper networks (tanh, Adam, MAE, batch 32, ``epochs`` epochs)
+    on the paper's 315 training poses of the KR6 R900 (ideal -> measured
+    flange positions, mm); member seeds drawn from ``rng``; torch on one
+    thread, the compiled trainer on every CPU; best of ``repeats`` alternated
+    runs. Returns hidden -> {"sequential" s (torch, one network after
+    another), "batched" s (:func:`robocal.nn.train_population`), "ratio"
+    sequential/batched, "max_weight_diff"}.
     """
     from robocal.data.simulation import PAPER_SPLIT, make_dataset, random_errors
     from robocal.kinematics.serial import kr6r900

@@ -74,3 +74,16 @@ def test_paper_number_and_verdict_follow_the_rule(glued):
                                       else "worse than")
     assert glued["nb05_best_train"] > 0 and math.isfinite(glued["nb05_best_train"])
     assert 1 <= glued["nb05_families_near_best"] <= glued["nb05_families"]
+
+
+@pytest.mark.notebook
+def test_budget_readings_and_improvement_are_stated(glued):
+    assert glued["nb05_budget_percent"] == round(100 * glued["nb05_population"] * glued["nb05_generations"]
+                                                 / (paper.GA_POPULATION * paper.NETWORK_SEARCH_GENERATIONS))
+    assert 0 <= glued["nb05_readings_passing"] <= 3
+    assert (glued["nb05_readings_passing"] == 0) == (glued["nb05_passing_reading"] == "none")
+    assert glued["nb05_gain_factor"] == pytest.approx(glued["nb05_first_best"] / glued["nb05_best_val"])
+    assert glued["nb05_gain_factor"] >= glued["nb05_half_gain"] >= 1
+    assert glued["nb05_no_improvement_verdict"].startswith(
+        "the paper's statement does not hold" if glued["nb05_gain_factor"] > 1.1 else "as in the paper")
+    assert glued["nb05_uncal_gain"] == pytest.approx(glued["nb05_uncal_test"] / glued["nb05_best_test"])

@@ -50,10 +50,10 @@ def problem(max_epochs, patience):
     return fit, val, test, space, base.replace(epochs=max_epochs)
 
 
-def torch_loop(fit, val, configs, seeds):
+def torch_loop(fit, configs, seeds):
     """The first generation's networks again with the per-network torch trainer:
     (wall s, CPU s, the trained networks)."""
-    x, y, xv, yv = fit.ideal_position, fit.measured_position, val.ideal_position, val.measured_position
+    x, y = fit.ideal_position, fit.measured_position
     t, c = time.perf_counter(), time.process_time()
     nets = [robocal.train_network(x, y, cfg, rng=s) for cfg, s in zip(configs, seeds)]
     wall, cpu = time.perf_counter() - t, time.process_time() - c
@@ -115,7 +115,7 @@ def main():
     print(f"best validation MSE {res.best_fitness:.4g} mm^2, its test MSE {test_mse:.4g} mm^2 "
           f"(per axis {test_mse / 3:.4g}; the paper's best network: {paper.NETWORK_SEARCH_BEST_MSE})")
     first = list(res.records)[:res.history["new"][0]]      # the first generation, in training order
-    t_wall, t_cpu, nets = torch_loop(fit, val, first, [res.records[c]["seed"] for c in first])
+    t_wall, t_cpu, nets = torch_loop(fit, first, [res.records[c]["seed"] for c in first])
     xv, yv = val.ideal_position, val.measured_position
     rel = max(abs(np.mean(np.sum((n.predict(xv) - yv) ** 2, -1)) - res.records[c]["fitness"])
               / res.records[c]["fitness"] for n, c in zip(nets, first))

@@ -279,7 +279,9 @@ def test_evolve_paper_operator_order(monkeypatch):
         def wrapper(*args, _f=original, _label=label, **kwargs):
             calls.append(_label)
             return _f(*args, **kwargs)
-        monkeypatch.setattr(ga.algorithm, name, wrapper)   # where evolve_paper looks them up
+        monkeypatch.setattr(ga.algorithm, name, wrapper)   # where evolve looks them up
+        if name == "cx_uniform":                            # ... or through the crossovers' table
+            monkeypatch.setattr(ga.algorithm, "CROSSOVERS", {**ga.algorithm.CROSSOVERS, "uniform": wrapper})
     ga.evolve_paper(shifted_sphere(0.003), 4, rng=0, generations=5)
     assert len(calls) == 15
     assert tuple(calls[:3]) == paper.GA_OPERATOR_ORDER == ("selection", "mutation", "recombination")

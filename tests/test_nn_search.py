@@ -1,7 +1,7 @@
 """GA search of network hyperparameters: genome, converged fitness, diversity, executors, bad input."""
 import multiprocessing
-from dataclasses import replace
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import replace
 from functools import partial
 
 import numpy as np

@@ -1,6 +1,8 @@
-"""Two real-coded genetic algorithms (minimisation): robocal's and the paper's.
+"""One real-coded genetic algorithm loop (minimisation) and its configurations:
+robocal's GA, the paper's GA and the network search.
 
-:func:`evolve` is robocal's GA. It is *not* the paper's algorithm; its loop is ::
+:func:`evolve` is the loop. With its defaults it is robocal's GA, *not* the
+paper's algorithm; that loop is ::
 
     population = initialise()                          # uniform in the bounds
     fitness    = evaluate(population)
@@ -20,14 +22,18 @@ adapts to the success of the elite. Used for calibration
 Jacobian-whitened identifiable coordinates instead of the 24 table errors,
 which needs the identification Jacobian of the nominal model.
 
-:func:`evolve_paper` is the paper's GA as literally as its text allows: the
+:func:`evolve_paper` is the paper's GA as literally as its text allows, the
+same loop in another configuration (``order="mutate_first"``, truncation
+selection, uniform crossover, a fixed step, no elite, unbounded genes): the
 genes are the raw unknowns, initialised uniformly in ``[1e-8, 1e-2]``
 (Sect. 3), a population of 30, and per generation selection -> mutation ->
 recombination -> evaluation, the new population replacing the old one
 (:data:`robocal.paper.GA_OPERATOR_ORDER`); no elitism and a fixed mutation
 step, because the paper mentions neither. What the paper leaves open (the
 kinds of selection, crossover and mutation, and their sizes) is a documented
-choice of ours (:data:`PAPER_GA_DEFAULTS`).
+choice of ours (:data:`PAPER_GA_DEFAULTS`). The network search
+(:func:`robocal.search_networks`) is a third configuration: the paper's order,
+random-reset mutation of categorical genes, niching and restarts.
 
 The operators carry DEAP-like names (``sel_tournament``, ``cx_blend``,
 ``cx_sbx``, ``mut_gaussian``) but work on whole populations at once: a
@@ -48,6 +54,7 @@ Genes are in whatever units ``evaluate`` expects; bounds have the same units.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -128,7 +135,13 @@ class GAOptions:
         the bound width.
     order : str
         "recombine_first" (default: selection, recombination, mutation) or
-        "mutate_first" (the paper's pseudocode: selection, mutation, recombination).
+        "mutate_first" (the paper's pseudocode: selection, mutation, recombination;
+        the children of a pair then sit next to each other).
+    selection, n_best : str, int or None
+        "tournament" (of ``tournsize``) or "truncation" (parents drawn uniformly
+        from the ``n_best`` best, default half the population).
+    bounded : bool
+        ``False``: the bounds only confine the initial population (no repair).
     categorical, reset_prob : tuple of int, float
         Genes that are categories: with ``mutation="reset"`` each of them is
         drawn anew (uniform in its bounds) with probability ``reset_prob``,
@@ -165,6 +178,9 @@ class GAOptions:
     factor: float = 0.85
     spread_weight: float = 1.0
     order: str = "recombine_first"
+    selection: str = "tournament"
+    n_best: int | None = None
+    bounded: bool = True
     categorical: tuple = ()
     reset_prob: float = 0.15
     key: object = None
@@ -175,7 +191,7 @@ class GAOptions:
     def __post_init__(self):
         ints = {"population": (2, False), "generations": (0, True), "patience": (1, True),
                 "elite": (0, False), "tournsize": (1, False), "retries": (0, False),
-                "min_genotypes": (0, False)}
+                "min_genotypes": (0, False), "n_best": (1, True)}
         for name, (low, none) in ints.items():
             object.__setattr__(self, name, check_int(getattr(self, name), name, minimum=low,
                                                      allow_none=none))
@@ -183,7 +199,7 @@ class GAOptions:
                   "rtol": (0, None, False, False), "min_step": (0, None, False, False),
                   "cx_prob": (0, 1, False, False), "alpha": (0, None, False, False),
                   "eta": (0, None, False, False), "mut_prob": (0, 1, False, False),
-                  "step": (0, None, True, False), "decay": (0, 1, True, False),
+                  "step": (0, None, False, False), "decay": (0, 1, True, False),
                   "factor": (0, None, True, False), "spread_weight": (0, 1, False, False),
                   "reset_prob": (0, 1, False, False)}
         for name, (low, high, strict, none) in floats.items():
@@ -194,6 +210,7 @@ class GAOptions:
         check_choice(self.adapt, "adapt", ADAPTS)
         check_choice(self.mutation, "mutation", MUTATIONS)
         check_choice(self.order, "order", ("recombine_first", "mutate_first"))
+        check_choice(self.selection, "selection", ("tournament", "truncation"))
         object.__setattr__(self, "categorical", tuple(int(i) for i in self.categorical))
         for name in ("key", "genotype"):
             if getattr(self, name) is not None and not callable(getattr(self, name)):
@@ -233,7 +250,9 @@ class GAResult:
 
 def _mutation_sigma(pop, step, width, opts):
     """Per-gene Gaussian sigma: step x (bound width, blended with spread)."""
-    if opts.adapt in ("decay", "fixed"):
+    if opts.adapt == "fixed":
+        return step
+    if opts.adapt == "decay":
         return step * width
     spread = pop.std(axis=0)
     scale = opts.spread_weight * spread + (1 - opts.spread_weight) * width
@@ -241,8 +260,11 @@ def _mutation_sigma(pop, step, width, opts):
 
 
 def _select(fit, opts, rng):
-    """Selection: parent index pairs (pairs, 2) from tournaments."""
+    """Selection: parent index pairs (pairs, 2), by tournament or truncation."""
     pairs = (opts.population - opts.elite + 1) // 2
+    if opts.selection == "truncation":
+        n_best = opts.population // 2 if opts.n_best is None else opts.n_best
+        return sel_truncation(fit, 2 * pairs, n_best, rng).reshape(pairs, 2)
     return sel_tournament(fit, 2 * pairs, opts.tournsize, rng).reshape(pairs, 2)
 
 
@@ -251,8 +273,14 @@ def _recombine(pop, pairs, opts, rng):
     a, b = pop[pairs[:, 0]], pop[pairs[:, 1]]
     extra = opts.eta if opts.crossover == "sbx" else opts.alpha
     c1, c2 = CROSSOVERS[opts.crossover](a, b, extra, rng)
-    keep = rng.random((len(pairs), 1)) < opts.cx_prob
-    children = np.concatenate([np.where(keep, c1, a), np.where(keep, c2, b)])
+    if opts.cx_prob < 1:
+        keep = rng.random((len(pairs), 1)) < opts.cx_prob
+        c1, c2 = np.where(keep, c1, a), np.where(keep, c2, b)
+    if opts.order == "mutate_first":          # the paper's layout: a pair's children side by side
+        children = np.empty((2 * len(pairs), a.shape[1]))
+        children[0::2], children[1::2] = c1, c2
+    else:
+        children = np.concatenate([c1, c2])
     return children[: opts.population - opts.elite]
 
 
@@ -271,7 +299,7 @@ def _mutate(children, pop, step, lower, upper, opts, rng, reset_prob=None):
     else:
         sigma = _mutation_sigma(pop, step, upper - lower, opts)
         children = mut_gaussian(children, sigma, opts.mut_prob, rng)
-    return repair_reflect(children, lower, upper)
+    return repair_reflect(children, lower, upper) if opts.bounded else children
 
 
 def _parent_fitness(fit, pairs, n_child):
@@ -357,7 +385,7 @@ def _children(pop, fit, step, lower, upper, opts, rng):
 
 
 def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callback=None,
-           **options):
+           monitor_every: int = 1, monitor_target: float | None = None, **options):
     """Minimise ``evaluate`` with robocal's genetic algorithm (module docstring).
 
     Parameters
@@ -369,8 +397,11 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callbac
         Search bounds (gene units).
     rng : seed or numpy Generator
     monitor : callable, optional
-        ``best (genes,) -> float`` recorded each generation (e.g. a
-        validation error).
+        ``best (genes,) -> float`` of the generation's best individual,
+        recorded every ``monitor_every`` generations (e.g. a validation error;
+        history "monitor" and "monitor_generation").
+    monitor_target : float, optional
+        Stop once a monitored value is <= ``monitor_target``.
     initial : array_like, (k, genes), optional
         Individuals placed in the initial population (the rest uniform).
     callback : callable, optional
@@ -382,6 +413,7 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callbac
     Returns
     -------
     GAResult
+        ``best``/``fitness``: the best individual ever evaluated.
 
     Examples
     --------
@@ -399,6 +431,8 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callbac
                          f"fields {sorted(GAOptions.__dataclass_fields__)}")
     opts = GAOptions(**options)
     lower, upper = _check(lower, upper, opts)
+    monitor_every = check_int(monitor_every, "monitor_every", minimum=1)
+    monitor_target = check_float(monitor_target, "monitor_target", allow_none=True)
     rng = check_rng(rng)
     generations = opts.generations
     if generations is None and opts.max_seconds is None and opts.target is None:
@@ -412,11 +446,22 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callbac
     step, evaluations = opts.step, opts.population
     hist = {"best": [fit.min()], "mean": [fit.mean()], "step": [step],
             "seconds": [time.perf_counter() - t0], "restart": [0]}
-    if monitor is not None:
-        hist["monitor"] = [float(monitor(pop[np.argmin(fit)]))]
+    mon_gen, mon_val = [], []
+
+    def check(gen):
+        """Monitor the generation's best every ``monitor_every``; "monitor_target" or None."""
+        if monitor is None or gen % monitor_every:
+            return None
+        mon_gen.append(gen)
+        mon_val.append(float(monitor(pop[int(np.argmin(fit))])))
+        return "monitor_target" if monitor_target is not None and mon_val[-1] <= monitor_target else None
+
+    i = int(np.argmin(fit))
+    best, best_fit = pop[i].copy(), float(fit[i])             # the best individual ever evaluated
     if callback is not None:
         callback(0, pop, fit)
-    gen, reason = 0, _stop_reason(0, 0.0, hist["best"], step, opts, generations)
+    gen = 0
+    reason = check(0) or _stop_reason(0, 0.0, hist["best"], step, opts, generations)
     while reason is None:
         children, pairs, restart = _children(pop, fit, step, lower, upper, opts, rng)
         hist["restart"].append(int(restart))
@@ -426,26 +471,22 @@ def evolve(evaluate, lower, upper, rng=None, monitor=None, initial=None, callbac
                            fit.min(), opts)                              # adapt the step
         pop, fit = _elitism(pop, fit, children, child_fit, opts.elite)    # elitism
         gen += 1
+        i = int(np.argmin(fit))
+        if fit[i] < best_fit:
+            best, best_fit = pop[i].copy(), float(fit[i])
         seconds = time.perf_counter() - t0
-        _record(hist, fit, step, seconds, monitor, pop)
+        for k, v in (("best", fit[i]), ("mean", fit.mean()), ("step", step), ("seconds", seconds)):
+            hist[k].append(v)
         if callback is not None:
             callback(gen, pop, fit)
-        reason = _stop_reason(gen, seconds, hist["best"], step, opts, generations)
-    i = int(np.argmin(fit))
-    return GAResult(best=pop[i].copy(), fitness=float(fit[i]),
-                    history={k: np.asarray(v) for k, v in hist.items()},
-                    generations=gen, evaluations=evaluations,
-                    seconds=time.perf_counter() - t0, stop_reason=reason, population=pop)
-
-
-def _record(hist, fit, step, seconds, monitor, pop):
-    """Append one generation to the history lists."""
-    hist["best"].append(fit.min())
-    hist["mean"].append(fit.mean())
-    hist["step"].append(step)
-    hist["seconds"].append(seconds)
+        reason = check(gen) or _stop_reason(gen, seconds, hist["best"], step, opts, generations)
+    history = {k: np.asarray(v) for k, v in hist.items()}
     if monitor is not None:
-        hist["monitor"].append(float(monitor(pop[np.argmin(fit)])))
+        history["monitor_generation"] = np.asarray(mon_gen, int)
+        history["monitor"] = np.asarray(mon_val, float)
+    return GAResult(best=best, fitness=best_fit, history=history, generations=gen,
+                    evaluations=evaluations, seconds=time.perf_counter() - t0, stop_reason=reason,
+                    population=pop)
 
 
 # --------------------------------------------------------------------------- the paper's GA
@@ -463,7 +504,9 @@ def evolve_paper(evaluate, genes, rng=None, generations=1000, population=paper.G
                  init_range=paper.GA_INIT_RANGE, n_best=None, sigma=1e-4, mut_prob=1.0,
                  cx_indpb=0.5, target=None, max_seconds=None, monitor=None,
                  monitor_every=1, monitor_target=None) -> GAResult:
-    """Minimise ``evaluate`` with the paper's GA, read literally (module docstring).
+    """Minimise ``evaluate`` with the paper's GA, read literally (module docstring): a
+    configuration of :func:`evolve` (truncation selection, mutation before a uniform
+    recombination, a fixed unbounded Gaussian step, no elite).
 
     Generation ``t`` (the pseudocode of Sect. 2):
 
@@ -525,79 +568,30 @@ def evolve_paper(evaluate, genes, rng=None, generations=1000, population=paper.G
     >>> bool(res.fitness < 1e-3 * res.history["best"][0])
     True
     """
-    if not callable(evaluate):
-        raise ValueError(f"evaluate: expected a callable (pop, genes) -> (pop,), "
-                         f"got {type(evaluate).__name__}")
     genes = check_int(genes, "genes", minimum=1)
-    generations = check_int(generations, "generations", minimum=0)
     population = check_int(population, "population", minimum=2)
+    if population % 2:
+        raise ValueError(f"population: expected an even number (pairs recombine), got {population}")
     n_best = population // 2 if n_best is None else check_int(n_best, "n_best", minimum=1)
-    target = check_float(target, "target", allow_none=True)
-    max_seconds = check_float(max_seconds, "max_seconds", minimum=0, strict=True,
-                              allow_none=True, unit="s")
-    monitor_target = check_float(monitor_target, "monitor_target", allow_none=True)
+    if n_best > population:
+        raise ValueError(f"n_best: expected 1 <= n_best <= population, got {n_best}")
     sigma = check_float(sigma, "sigma", minimum=0)
     mut_prob = check_float(mut_prob, "mut_prob", minimum=0, maximum=1)
     cx_indpb = check_float(cx_indpb, "cx_indpb", minimum=0, maximum=1)
-    monitor_every = check_int(monitor_every, "monitor_every", minimum=1)
-    if genes < 1 or generations < 0 or population < 2 or population % 2:
-        raise ValueError(f"genes >= 1, generations >= 0 and an even population >= 2 expected, "
-                         f"got {genes}, {generations}, {population}")
-    if not 1 <= n_best <= population:
-        raise ValueError(f"n_best: expected 1 <= n_best <= population, got {n_best}")
+    max_seconds = check_float(max_seconds, "max_seconds", minimum=0, strict=True,
+                              allow_none=True, unit="s")
     low, high = (float(v) for v in init_range)
     if not (np.isfinite(low) and np.isfinite(high) and high > low):
         raise ValueError(f"init_range: expected finite (low, high) with high > low, "
                          f"got {init_range}")
-    if not (sigma >= 0 and 0 <= mut_prob <= 1 and 0 <= cx_indpb <= 1 and int(monitor_every) >= 1):
-        raise ValueError("sigma >= 0, 0 <= mut_prob <= 1, 0 <= cx_indpb <= 1 and "
-                         "monitor_every >= 1 expected")
-    rng = check_rng(rng)
-    t0 = time.perf_counter()
-    # population initialisation P(0), uniform in init_range
-    pop = init_uniform(np.full(genes, low), np.full(genes, high), population, rng)
-    fit = np.asarray(evaluate(pop), float)  # evaluation of P(0)
-    i = int(np.argmin(fit))
-    best, best_fit = pop[i].copy(), float(fit[i])
-    hist = {"best": [fit[i]], "mean": [fit.mean()], "seconds": [time.perf_counter() - t0]}
-    mon_gen, mon_val = [], []
-
-    def check(t, pop, fit):
-        """Monitor the generation's best; the stop reason it gives, or None."""
-        if monitor is None or t % monitor_every:
-            return None
-        mon_gen.append(t)
-        mon_val.append(float(monitor(pop[int(np.argmin(fit))])))
-        hit = monitor_target is not None and mon_val[-1] <= monitor_target
-        return "monitor_target" if hit else None
-
-    t, reason = 0, check(0, pop, fit)
-    if reason is None and target is not None and best_fit <= target:
-        reason = "target"
-    while reason is None and t < generations:  # while t < T
-        t += 1
-        parents = pop[sel_truncation(fit, population, n_best, rng)]  # P'(t): selection of P(t-1)
-        mutated = mut_gaussian(parents, sigma, mut_prob, rng)  # P''(t): mutation of P'(t)
-        c1, c2 = cx_uniform(mutated[0::2], mutated[1::2], cx_indpb, rng)  # recombination of P''(t)
-        pop = np.empty_like(mutated)  # P(t) = P'''(t): the whole population is replaced
-        pop[0::2], pop[1::2] = c1, c2
-        fit = np.asarray(evaluate(pop), float)  # evaluation of P'''(t)
-        i = int(np.argmin(fit))
-        if fit[i] < best_fit:
-            best, best_fit = pop[i].copy(), float(fit[i])
-        seconds = time.perf_counter() - t0
-        hist["best"].append(fit[i])
-        hist["mean"].append(fit.mean())
-        hist["seconds"].append(seconds)
-        reason = check(t, pop, fit)
-        if reason is None and target is not None and fit[i] <= target:
-            reason = "target"
-        if reason is None and max_seconds is not None and seconds >= max_seconds:
-            reason = "max_seconds"
-    history = {k: np.asarray(v, float) for k, v in hist.items()}
-    if monitor is not None:
-        history["monitor_generation"] = np.asarray(mon_gen, int)
-        history["monitor"] = np.asarray(mon_val, float)
-    return GAResult(best=best, fitness=best_fit, history=history, generations=t,
-                    evaluations=population * (t + 1), seconds=time.perf_counter() - t0,
-                    stop_reason=reason or "generations")
+    res = evolve(evaluate, np.full(genes, low), np.full(genes, high), rng=rng, monitor=monitor,
+                 monitor_every=monitor_every, monitor_target=monitor_target,
+                 population=population, generations=generations, max_seconds=max_seconds,
+                 target=target, patience=None, min_step=0.0, elite=0, selection="truncation",
+                 n_best=n_best, order="mutate_first", mutation="gaussian", adapt="fixed",
+                 step=sigma, mut_prob=mut_prob, crossover="uniform", alpha=cx_indpb, cx_prob=1.0,
+                 bounded=False)
+    keep = ("best", "mean", "seconds") + (("monitor_generation", "monitor") if monitor else ())
+    return dataclasses.replace(res, history={k: np.asarray(res.history[k], float)
+                                             if k != "monitor_generation" else res.history[k]
+                                             for k in keep}, population=None)

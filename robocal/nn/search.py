@@ -304,8 +304,9 @@ class _Fitness:
         if self.map is not None:
             results = self.map(train_fitness, tasks)
         else:
-            names = [f"generation {len(self.new)}, networks {k * step + 1}-{k * step + len(g)} "
-                     f"(first {g[0]!r})" for k, g in enumerate(groups)]
+            names = [f"generation {len(self.new)}, group {k + 1} of {len(groups)} ({len(g)} networks, "
+                     f"batch sizes {sorted({c.batch_size for c in g})}, first {g[0]!r})"
+                     for k, g in enumerate(groups)]
             results = run_tasks(train_fitness, [(t,) for t in tasks], self.executor, names=names,
                                 num_threads=1)
         for group, records in zip(groups, results):

@@ -32,7 +32,7 @@ import torch
 
 from . import mlp as N
 
-__all__ = ["Population", "train_population"]
+__all__ = ["compiled", "Population", "same_training", "train_population"]
 
 ACT_CODES = {"linear": 0, "tanh": 1, "relu": 2, "sigmoid": 3, "elu": 4, "softplus": 5}
 LOSS_CODES = {"mae": 0, "mse": 1, "huber": 2}
@@ -270,6 +270,10 @@ class Population:
     def __getitem__(self, i) -> N.TrainedNetwork:
         return self.networks[i]
 
+    def member(self, i: int) -> N.TrainedNetwork:
+        """Member ``i`` (as ``population[i]``)."""
+        return self.networks[i]
+
     @property
     def histories(self) -> tuple:
         return tuple(n.history for n in self.networks)
@@ -420,7 +424,3 @@ def same_training(a: N.TrainedNetwork, b: N.TrainedNetwork) -> dict:
             if ok.any():
                 rel = max(rel, float(np.max(np.abs(u[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-300))))
     return {"same_stop": same, "max_rel_diff": rel}
-
-
-__all__ += ["compiled", "same_training"]
-

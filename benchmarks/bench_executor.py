@@ -46,7 +46,7 @@ def search(args, data, executor, generations):
     t0 = time.perf_counter()
     res = robocal.search_networks(x, y, xv, yv, space, rng=args.seed, population=args.population,
                                   generations=generations, initial=[initial], executor=executor,
-                                  max_group=args.max_group)
+                                  max_group=args.max_group, num_threads=1)
     return res, time.perf_counter() - t0
 
 
@@ -98,7 +98,7 @@ def main():
     ap.add_argument("--max-epochs", type=int, default=1000, help="upper end of the epochs gene")
     ap.add_argument("--patience", type=int, default=25)
     ap.add_argument("--max-group", type=int, default=4,
-                    help="networks per batched task (more tasks to spread over the workers)")
+                    help="networks per task (more tasks to spread over the workers)")
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--full", action="store_true",
                     help=f"run the paper's {paper.GA_POPULATION} x {paper.NETWORK_SEARCH_GENERATIONS} "
@@ -114,7 +114,7 @@ def main():
     data = problem(args.max_epochs, args.patience)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (shared: timings are noisy); "
           f"{len(data[0])} training / {len(data[1])} validation poses, epochs cap <= {args.max_epochs}, "
-          f"patience {args.patience}, at most {args.max_group} networks per task, one torch thread "
+          f"patience {args.patience}, at most {args.max_group} networks per task, one trainer thread "
           f"per worker", flush=True)
 
     if args.full:

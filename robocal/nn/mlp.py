@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import warnings
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
@@ -279,9 +278,7 @@ class TrainingHistory:
     The errors are per coordinate, as the names say (``*_mse_axis_mm2``: the mean
     over rows *and* output coordinates of the squared difference, mm^2); for
     positions that is a third of the per-pose MSE the calibration results report
-    (``robocal.NNCalibrationResult.history``). The names ``val_mse``,
-    ``train_mse`` and ``holdout_mse`` of earlier versions still read the same
-    arrays (deprecated).
+    (``robocal.NNCalibrationResult.history``).
 
     Attributes
     ----------
@@ -326,26 +323,6 @@ class TrainingHistory:
     def epochs(self) -> int:
         """Epochs run."""
         return int(len(self.train_loss))
-
-    def _renamed(self, old: str, new: str):
-        warnings.warn(f"TrainingHistory.{old} is per coordinate and now called {new}",
-                      DeprecationWarning, stacklevel=3)
-        return getattr(self, new)
-
-    @property
-    def val_mse(self) -> np.ndarray:
-        """Deprecated name of :attr:`val_mse_axis_mm2` (per coordinate, mm^2)."""
-        return self._renamed("val_mse", "val_mse_axis_mm2")
-
-    @property
-    def train_mse(self) -> np.ndarray:
-        """Deprecated name of :attr:`train_mse_axis_mm2` (per coordinate, mm^2)."""
-        return self._renamed("train_mse", "train_mse_axis_mm2")
-
-    @property
-    def holdout_mse(self) -> np.ndarray:
-        """Deprecated name of :attr:`holdout_mse_axis_mm2` (per coordinate, mm^2)."""
-        return self._renamed("holdout_mse", "holdout_mse_axis_mm2")
 
 
 @dataclass(frozen=True, eq=False)

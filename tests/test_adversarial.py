@@ -131,7 +131,6 @@ CASES = {
         [[np.inf, 0.0]], [1.0, 1.0], [0.0, 0.0], [0.0, 0.0]))],
     "backlash_offsets": [("backlash", lambda: robocal.data.backlash_offsets(np.ones((3, 6)), np.nan))],
     "backlash_play": [("q", lambda: robocal.data.backlash_play(NAN_Q, 0.001))],
-    "batch_key": [("config", lambda: robocal.nn.batch_key("adam"))],
     "build_mlp": [("n_in", lambda: robocal.nn.build_mlp(0, 3))],
     "calibrate": [("rng", lambda: robocal.calibrate(ROBOT, Q, POS, method="ga", rng="abc")),
                   ("max_nfev", lambda: robocal.calibrate(ROBOT, Q, POS, max_nfev=0)),
@@ -325,8 +324,8 @@ CASES = {
                       ("rng", lambda: robocal.train_network(np.zeros((5, 1)), np.zeros((5, 1)),
                                                             robocal.NetworkConfig(epochs=1),
                                                             rng="abc"))],
-    "train_sequential": [("y", lambda: robocal.nn.train_sequential(np.zeros((5, 1)),
-                                                                [[TEXT]] * 5, n_members=1))],
+    "train_population": [("y", lambda: robocal.nn.train_population(np.zeros((5, 1)),
+                                                                  [[TEXT]] * 5, n_members=1))],
     "train_test_split": [("n_train", lambda: robocal.train_test_split(
         robocal.make_dataset(ROBOT, TRUE, 10, rng=0), -3))],
     "training_speedup": [("members", lambda: benchlib.training_speedup(members=0))],
@@ -342,7 +341,7 @@ CASES = {
 #: the robot factories and availability probes take no data.
 EXEMPT = {
     # result / record types (frozen dataclasses returned by the entry points)
-    "AccuracyReport": "result type", "BatchedNetworks": "result type",
+    "AccuracyReport": "result type", "Population": "result type",
     "CalibrationResult": "result type", "Fit": "result type (of the fit_* functions)",
     "Problem": "record type (make_problem checks what goes in)", "Dataset": "result type", "FrameFit": "result type",
     "GAResult": "result type", "GaussianProcess": "result type",

@@ -340,7 +340,7 @@ def _one(job):
     return _finish(config, args, keep, _train(*args), x_val is not None)
 
 
-def train_population(x, y, configs, rng=None, x_val=None, y_val=None, *,
+def train_population(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_val=None, *,
                      n_members: int | None = None, num_threads: int = 2,
                      history: bool = True) -> Population:
     """Train every configuration on ``(x, y)``, each to its own stop; the networks of

@@ -84,6 +84,9 @@ def test_budget_readings_and_improvement_are_stated(glued):
     assert (glued["nb05_readings_passing"] == 0) == (glued["nb05_passing_reading"] == "none")
     assert glued["nb05_gain_factor"] == pytest.approx(glued["nb05_first_best"] / glued["nb05_best_val"])
     assert glued["nb05_gain_factor"] >= glued["nb05_half_gain"] >= 1
-    assert glued["nb05_no_improvement_verdict"].startswith(
-        "the paper's statement does not hold" if glued["nb05_gain_factor"] > 1.1 else "as in the paper")
+    verdict = glued["nb05_no_improvement_verdict"]
+    if glued["nb05_gain_factor"] <= 1.1:
+        assert verdict.startswith("as in the paper")
+    else:
+        assert ("stalled" in verdict) == (glued["nb05_half_gain"] < 1.05)
     assert glued["nb05_uncal_gain"] == pytest.approx(glued["nb05_uncal_test"] / glued["nb05_best_test"])

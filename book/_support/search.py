@@ -119,6 +119,17 @@ def improvement(history) -> dict:
             "half": float(best[g // 2] / best[-1]), "n_gains": int(len(gains))}
 
 
+def improvement_verdict(gain: dict, early: float = 1.1, late: float = 1.05) -> str:
+    """The paper's "no new improvement" judged on :func:`improvement`: did the best fall by more
+    than ``early`` over the run, and by more than ``late`` over its second half?"""
+    if gain["factor"] <= early:
+        return "as in the paper, the search did not improve"
+    if gain["half"] < late:
+        return (f"the search improved early and then stalled (last gain in generation "
+                f"{gain['last_gain']}): the paper's statement holds for the later generations only")
+    return "the paper's statement does not hold for this search: it still improves late in the run"
+
+
 def fig6(ax, res, refs, budget_note: str) -> None:
     """Per generation the best and median validation MSE of the networks beside robocal's GA,
     LM, no calibration and the paper's 0.73 (per-axis mm^2)."""

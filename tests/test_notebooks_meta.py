@@ -249,3 +249,94 @@ def test_published_and_glue_all(monkeypatch):
         _support.glue_all([("x", 1)])
     with pytest.raises(ValueError, match="non-empty strings"):
         _support.glue_all({3: 1})
+
+
+# --- the book as code: short cells, few glued numbers, no local copies of library code -----------
+
+#: longest visible code cell (lines), the parameters cell aside
+MAX_CELL_LINES = 15
+#: words of prose per glued value, at least
+WORDS_PER_GLUE = 80
+#: tags that keep a cell's code out of the page entirely (hide-input still shows it on a click)
+REMOVED = {"remove-input", "remove-cell"}
+GLUE_ROLE = re.compile(r"\{glue(?::\w+)?\}`[^`]*`")
+_UNMOVED = {"03_ga_calibration", "04_network_robot", "05_ga_networks",
+            "07_real_ur10", "07b_real_data_studies", "08_beyond_the_paper", "09_summary", "10_appendix"}
+#: chapters that still fail each check below, until their code moves into book/_support
+#: (strict: a chapter that comes to pass must leave its set)
+NOT_YET = {"cells": _UNMOVED - {"09_summary"}, "glue": _UNMOVED - {"10_appendix"},
+           "code": _UNMOVED - {"09_summary"}}
+
+
+def _as_code(path, check):
+    marks = [pytest.mark.xfail(strict=True, reason="cells not yet moved into book/_support")] \
+        if path.stem in NOT_YET[check] else []
+    return pytest.param(path, id=path.stem, marks=marks)
+
+
+def cell_lines(source: str) -> int:
+    """Lines of a code cell as the page shows them (blank lines at its ends dropped)."""
+    return len(source.strip("\n").splitlines())
+
+
+def prose_density(cells) -> tuple:
+    """``(words, glued values)`` of the Markdown cells' prose; a glued value counts as no word.
+
+    Rows of Markdown tables (lines starting with ``|``) are not prose and are left out.
+    """
+    text = "\n".join(line for c in cells if c.cell_type == "markdown" for line in c.source.splitlines()
+                     if not line.lstrip().startswith("|"))
+    glues = len(GLUE_ROLE.findall(text))
+    return len(GLUE_ROLE.sub(" ", text).split()), glues
+
+
+def local_copies(source: str, names) -> list:
+    """Functions a cell defines under a name the package or _support already exports."""
+    try:
+        tree = ast.parse(source)
+    except SyntaxError:
+        return []
+    return [n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name in names]
+
+
+def _library_names() -> set:
+    import robocal
+    names = set(robocal.__all__)
+    for sub in ("nn", "kinematics", "data", "ga", "calibration"):
+        names |= set(getattr(getattr(robocal, sub), "__all__", ()))
+    return names | {"rms", "mse", "mse_mm2"} | set(_support.__all__)
+
+
+def test_book_as_code_rules_can_fail():
+    assert cell_lines("\na = 1\n\nb = 2\n\n") == 3
+    md = [nbformat.v4.new_markdown_cell("one two {glue:text}`x:.2f` three {glue}`y` four")]
+    assert prose_density(md) == (4, 2)
+    assert prose_density([nbformat.v4.new_markdown_cell("a b\n| {glue}`x` | 1 |\n|---|---|")]) == (2, 0)
+    assert local_copies("def rms(a, b):\n    return 0\n", {"rms"}) == ["rms"]
+    assert local_copies("def draw(ax):\n    pass\n", {"rms"}) == []
+
+
+@pytest.mark.parametrize("path", [_as_code(p, "cells") for p in NOTEBOOKS])
+def test_visible_code_cells_are_short(path):
+    nb = nbformat.read(path, as_version=4)
+    long = [(i, cell_lines(c.source)) for i, c in enumerate(nb.cells) if c.cell_type == "code"
+            and not {"parameters", *REMOVED} & set(c.metadata.get("tags", []))
+            and cell_lines(c.source) > MAX_CELL_LINES]
+    assert not long, f"{path.name}: (cell, lines) over {MAX_CELL_LINES}: {long}; move the code to book/_support"
+
+
+@pytest.mark.parametrize("path", [_as_code(p, "glue") for p in NOTEBOOKS])
+def test_few_glued_numbers_in_the_prose(path):
+    words, glues = prose_density(nbformat.read(path, as_version=4).cells)
+    assert glues * WORDS_PER_GLUE <= words, (f"{path.name}: {glues} glued values in {words} words, "
+                                             f"more than one per {WORDS_PER_GLUE}; let a table or figure carry them")
+
+
+@pytest.mark.parametrize("path", [_as_code(p, "code") for p in NOTEBOOKS])
+def test_no_local_copies_and_no_hand_built_tables(path):
+    nb = nbformat.read(path, as_version=4)
+    names = _library_names()
+    copies = [(i, f) for i, c in enumerate(nb.cells) if c.cell_type == "code" for f in local_copies(c.source, names)]
+    tables = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and "|---" in c.source]
+    assert not copies, f"{path.name}: cells define copies of library functions: {copies}"
+    assert not tables, f"{path.name}: cells {tables} build Markdown tables; return them from book/_support"

@@ -107,3 +107,23 @@ def test_lm_and_the_paper_network(glued):
     assert glued["nb06_lm_vs_median_small"] > 10
     # the paper's 2 x 50 tanh network, converged, beats no correction in the small volume
     assert 0 < glued["nb06_paper_net_ratio"][0] < 1
+
+
+@pytest.mark.notebook
+def test_the_five_percent_box_and_density_apart_from_box_size(glued):
+    # the +-5 % box stands beside the book's +-3 % box, with its own verdict
+    assert 0.05 in glued["nb06_volumes"] and 0.03 in glued["nb06_volumes"]
+    assert len(glued["nb06_verdict_by_volume"]) == len(glued["nb06_volumes"])
+    # the density grid: more poses in one box is denser, a larger box with the same poses is sparser
+    dens = glued["nb06_density_grid"]
+    # every pair of boxes whose densities overlap is compared at a density inside both ranges
+    volumes, pairs = glued["nb06_volumes"], glued["nb06_density_pairs"]
+    overlapping = {(volumes[i], volumes[j]) for i in range(len(volumes)) for j in range(i + 1, len(volumes))
+                   if max(min(dens[i]), min(dens[j])) <= min(max(dens[i]), max(dens[j]))}
+    assert {(a, b) for a, b, *_ in pairs} == overlapping
+    for a, b, d, ra, rb in pairs:
+        i, j = volumes.index(a), volumes.index(b)
+        assert max(min(dens[i]), min(dens[j])) <= d <= min(max(dens[i]), max(dens[j]))
+        assert finite_positive(ra) and finite_positive(rb)
+    assert all(row == sorted(row) for row in dens)
+    assert all(dens[i][0] > dens[i + 1][0] for i in range(len(dens) - 1))

@@ -261,11 +261,11 @@ WORDS_PER_GLUE = 80
 REMOVED = {"remove-input", "remove-cell"}
 GLUE_ROLE = re.compile(r"\{glue(?::\w+)?\}`[^`]*`")
 _UNMOVED = {"03_ga_calibration", "04_network_robot", "05_ga_networks",
-            "07_real_ur10", "07b_real_data_studies", "08_beyond_the_paper", "09_summary", "10_appendix"}
+            "07_real_ur10", "07b_real_data_studies"}
 #: chapters that still fail each check below, until their code moves into book/_support
 #: (strict: a chapter that comes to pass must leave its set)
-NOT_YET = {"cells": _UNMOVED - {"09_summary"}, "glue": _UNMOVED - {"10_appendix"},
-           "code": _UNMOVED - {"09_summary"}}
+NOT_YET = {"cells": _UNMOVED | {"10_appendix"},   # the appendix: its network-training-speed cell
+           "glue": _UNMOVED, "code": _UNMOVED}
 
 
 def _as_code(path, check):

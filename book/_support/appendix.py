@@ -1,0 +1,204 @@
+"""The appendix's measurements: forward kinematics against peers, the optimiser race, user mistakes.
+
+Each ``*_section`` runs one measurement through ``benchmarks/benchlib`` and
+returns a dict: what the figure needs, a ``values`` dict of what the page
+glues, and the verdict in words. Timings are shown, never asserted by tests.
+
+Examples
+--------
+>>> race_ratio(2.0, 1.0, 15.0), race_ratio(None, 1.0, 15.0), race_ratio(None, None, 15.0)
+(2.0, 15.0, -1.0)
+>>> fmt_seconds(None, 15.0)
+'not within 15'
+"""
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+
+import robocal
+
+#: display names of the race's optimisers
+NAMES = {"ga": "GA", "de": "DE", "cma": "CMA-ES", "deap": "DEAP"}
+#: the race's goals: peer time / GA time must pass these
+RACE_GOALS = {"de": lambda r: r > 1, "deap": lambda r: r > 1, "cma": lambda r: r >= 0.5}
+
+
+def load_note() -> str:
+    """The machine's load while measuring (other work on the cores slows every timing)."""
+    if not hasattr(os, "getloadavg"):
+        return ""
+    return f" (measured with a load average of {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)"
+
+
+def verdict(met: bool) -> str:
+    return "**met**" if met else "**not met**"
+
+
+def fmt_seconds(t, limit) -> str:
+    """A time to target (s), or ``"not within <limit>"``."""
+    return f"{t:.2f}" if t is not None else f"not within {limit:g}"
+
+
+def race_ratio(peer, ga, limit) -> float:
+    """Peer time / GA time (> 1: the GA is faster); never reached counts as ``limit``; -1 if neither did."""
+    if ga is None and peer is None:
+        return -1.0
+    return (limit if peer is None else peer) / (limit if ga is None else ga)
+
+
+def installed_peers(bench) -> dict:
+    """``{peer: installed}`` for every peer library of the benchmarks."""
+    return {name: bench.peer_available(name) for name in bench.PEERS}
+
+
+# --- forward kinematics --------------------------------------------------------------------------
+
+def fk_section(bench, robot, q, repeat: int) -> dict:
+    """Peers checked against robocal on 300 poses, then timed on ``q``: rates, deviations, verdict."""
+    from IPython.display import Markdown
+
+    diff = bench.check_peer_fk(robot, q[:300])      # label -> max deviation from robocal, mm
+    rates = bench.fk_rates(robot, q, repeat=repeat)  # label -> poses/s, installed peers only
+    ours, ets, pkl = bench.FK_LABELS
+    if ets in rates:
+        r = rates[ours] / rates[ets]
+        text = (f"robocal computed {r:.1f}× the poses per second of `ETS.eval` on this run: "
+                f"the goal of 3× is {verdict(r >= 3)}{load_note()}.")
+    else:
+        text = ("roboticstoolbox is not installed, so the goal could not be checked on this run "
+                "(`pip install -r requirements-bench.txt`).")
+    text += (f" pytorch-kinematics: robocal is {rates[ours] / rates[pkl]:.1f}× faster." if pkl in rates
+             else " pytorch-kinematics is not installed.")
+    values = {"fk_poses": int(len(q)), "fk_rate_robocal": float(rates[ours]),
+              "fk_rate_ets": float(rates.get(ets, np.nan)), "fk_rate_pk": float(rates.get(pkl, np.nan)),
+              "fk_ratio_ets": float(rates[ours] / rates[ets]) if ets in rates else np.nan,
+              "fk_ratio_pk": float(rates[ours] / rates[pkl]) if pkl in rates else np.nan,
+              "fk_max_deviation": float(max(diff.values(), default=0.0)),
+              "fk_cpu_count": int(bench.thread_settings()["cpu_count"]), "fk_verdict": Markdown(text)}
+    return {"rates": rates, "deviation": diff, "values": values}
+
+
+def fk_table(fk: dict) -> tuple:
+    rows = [[label, f"{rate:.3e}", f"{fk['deviation'][label]:.1e}" if label in fk["deviation"] else "—"]
+            for label, rate in fk["rates"].items()]
+    return ["library", "full 4x4 poses per second", "max deviation from robocal (mm)"], rows
+
+
+def plot_fk(fk: dict):
+    import matplotlib.pyplot as plt
+
+    rates = fk["rates"]
+    labels = list(rates)
+    fig, ax = plt.subplots(figsize=(7, 2.8))
+    ax.barh(labels, [rates[k] for k in labels], color=["C0", "C1", "C2"][:len(labels)])
+    for k, label in enumerate(labels):
+        ax.text(rates[label], k, f" {rates[label]:.2e}", va="center", fontsize=11)
+    ax.set_xscale("log")
+    ax.set_xlim(right=max(rates.values()) * 6)
+    ax.set_xlabel("full 4x4 poses per second (log)")
+    ax.set_title(f"forward kinematics of the KR 6 R900, {fk['values']['fk_poses']:,} poses")
+    ax.invert_yaxis()
+    fig.tight_layout()
+    return fig
+
+
+# --- the optimiser race --------------------------------------------------------------------------
+
+def race_section(bench, sizes, max_seconds: float, rng, progress: bool = True) -> dict:
+    """``bench.optimiser_race`` for every size; times to target, ratios to the GA, the table and verdict."""
+    from IPython.display import Markdown
+
+    items = sizes
+    if progress:
+        from tqdm.auto import tqdm
+        items = tqdm(sizes, desc="race sizes")
+    races = {n: bench.optimiser_race(n, max_seconds=max_seconds, rng=rng, stop_at_target=True) for n in items}
+    methods = [m for m in bench.RACE_METHODS if m in races[sizes[0]]]
+    missing = [m for m in bench.RACE_METHODS if m not in methods]
+    peers = [m for m in RACE_GOALS if m in methods]
+    times = {n: {m: races[n][m].time_to_target for m in methods} for n in sizes}
+    ratios = {n: {m: race_ratio(times[n][m], times[n]["ga"], max_seconds) for m in peers} for n in sizes}
+    header = ["poses", "target (mm²)", *(f"{NAMES[m]} (s)" for m in methods), *(f"{NAMES[m]} / GA" for m in peers)]
+    rows, met = [], []
+    for n in sizes:
+        cells = [fmt_seconds(times[n][m], max_seconds) for m in methods]
+        for m in peers:
+            r, ok = ratios[n][m], bool(RACE_GOALS[m](ratios[n][m]))
+            bound = "≥ " if times[n][m] is None else ""
+            cells.append(f"{bound}{r:.2f} ({'met' if ok else 'not met'})" if r > 0 else "neither")
+            met.append(ok)
+        rows.append([n, f"{races[n]['ga'].target:.2e}", *cells])
+    text = (f"Over the {len(sizes)} training-set size(s) of this run, {sum(met)} of the {len(met)} "
+            f"comparisons met their goal{load_note()}")
+    text += "." if all(met) else "; the table says which did not."
+    if missing:
+        text += f" Not run (peer not installed): {', '.join(missing)}."
+    values = {"race_max_seconds": float(max_seconds), "race_sizes": [int(n) for n in sizes],
+              "race_targets": [float(races[n]["ga"].target) for n in sizes], "race_verdict": Markdown(text)}
+    for m in bench.RACE_METHODS:   # -1: not run (peer missing) or never reached the target
+        values[f"race_time_{m}"] = [-1.0 if times[n].get(m) is None else float(times[n][m]) for n in sizes]
+        if m != "ga":
+            values[f"race_ratio_{m}"] = [float(ratios[n].get(m, -1.0)) for n in sizes]
+    return {"races": races, "methods": methods, "table": (header, rows), "values": values}
+
+
+def plot_race(race: dict):
+    """Validation MSE against wall seconds, one panel per size; the legend below the panels."""
+    import matplotlib.pyplot as plt
+
+    races, methods = race["races"], race["methods"]
+    sizes = list(races)
+    fig, axes = plt.subplots(1, len(sizes), figsize=(3.8 * len(sizes) + 1, 3.6), squeeze=False)
+    for ax, n in zip(axes[0], sizes):
+        for k, m in enumerate(methods):
+            r = races[n][m]
+            ax.plot(r.seconds, r.val_mse, color=f"C{k}", label=NAMES[m])
+            if r.time_to_target is not None:
+                ax.plot(r.time_to_target, r.target, "o", color=f"C{k}")
+        ax.axhline(races[n][methods[0]].target, color="k", ls="--", lw=1, label="Table 1 target")
+        ax.set(xscale="log", yscale="log", xlabel="wall seconds (log)", title=f"{n} training poses")
+    axes[0][0].set_ylabel("validation MSE (mm², log)")
+    h, lab = axes[0][0].get_legend_handles_labels()
+    fig.legend(h, lab, fontsize=11, loc="center left", bbox_to_anchor=(0.99, 0.5))
+    fig.tight_layout()
+    return fig
+
+
+# --- mistakes, live ------------------------------------------------------------------------------
+
+def mistakes(robot) -> tuple:
+    """The mistakes a new user makes most, each with robocal's answer.
+
+    Returns ``((header, rows), values)``: the table of mistakes and answers, and
+    the glue values ``mistake_messages`` and ``duplicate_warning``.
+    """
+    true = robot.with_errors(robocal.random_errors(robot, rng=1))
+    data = robocal.make_dataset(robot, true, 30, rng=2)
+    q, measured = data.q, data.measured_position
+    q_nan = q.copy()
+    q_nan[4, 2] = np.nan
+    calls = {"positions in metres": lambda: robocal.calibrate(robot, q, measured / 1000),
+             "measured positions transposed": lambda: robocal.calibrate(robot, q, measured.T),
+             "a misspelt method": lambda: robocal.calibrate(robot, q, measured, method="levenberg"),
+             "joints in degrees": lambda: robocal.calibrate(robot, np.rad2deg(q), measured),
+             "a NaN in the joints": lambda: robocal.calibrate(robot, q_nan, measured)}
+    rows, messages = [], []
+    for what, call in calls.items():
+        try:
+            call()
+        except ValueError as err:
+            rows.append([what, "ValueError", str(err)])
+            messages.append(str(err))
+        else:
+            raise AssertionError(f"{what}: no error")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = robocal.calibrate(robot, np.vstack([q, q[:2]]), np.vstack([measured, measured[:2]]))
+    rows.append(["two poses measured twice", caught[0].category.__name__,
+                 f"{caught[0].message} (the calibration still runs: training MSE {res.train_mse:.1e} mm²)"])
+    rows = [[w, k, " ".join(m.split()).replace("|", "\\|")] for w, k, m in rows]
+    return ((["mistake", "answer", "message"], rows),
+            {"mistake_messages": messages, "duplicate_warning": str(caught[0].message)})

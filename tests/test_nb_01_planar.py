@@ -45,6 +45,18 @@ def test_articulated_drop_is_two_orders_of_magnitude(glued):
 
 
 @pytest.mark.notebook
+def test_fig4_verdict_holds_from_four_links_and_three_is_short_by_its_floor(glued):
+    # the factor is met at every N >= 4; where it is missed, the information floor misses it too
+    assert {4, 5, 6} <= set(glued["fig4_holds_at"])
+    assert set(glued["fig4_short_at"]) <= set(glued["fig4_floor_short_at"])
+    text = glued["fig4_verdict_text"]
+    assert text.startswith("holds") and ("floor" in text) == bool(glued["fig4_short_at"])
+    # the spread over seeds is published with the ratio the verdict reads
+    seeds = np.asarray(glued["fig4_art_seed_ratios"])
+    assert seeds.shape == (6, glued["n_seeds"])
+
+
+@pytest.mark.notebook
 def test_networks_against_the_baselines(glued):
     art_net, art_const = arr(glued, "fig4_art_test_mse"), arr(glued, "fig4_art_constant_mse")
     art_raw = arr(glued, "fig4_art_uncorrected_mse")

@@ -164,9 +164,19 @@ class Fig4Study:
         return [r["stop"] for r in self.results.values()]
 
 
-def fig4_study(setup: PlanarSetup, progress: bool = True) -> Fig4Study:
-    """Train one network per robot kind, number of links and seed, with both baselines."""
-    runs = [(k, n, s) for k in KINDS for n in setup.n_links for s in range(setup.n_seeds)]
+def fig4_study(setup: PlanarSetup, kinds=tuple(KINDS), into: Fig4Study | None = None,
+               progress: bool = True) -> Fig4Study:
+    """Train one network per robot kind, number of links and seed, with both baselines.
+
+    ``kinds`` limits the run to some robots; ``into`` adds them to an earlier
+    study of the same setup (so a chapter can split the work over cells).
+    """
+    unknown = set(kinds) - set(KINDS)
+    if unknown:
+        raise ValueError(f"kinds: expected some of {list(KINDS)}, got {sorted(unknown)}")
+    if into is not None and into.setup != setup:
+        raise ValueError("into: a study of another setup")
+    runs = [(k, n, s) for k in kinds for n in setup.n_links for s in range(setup.n_seeds)]
     cases = {run: setup.case(*run) for run in runs}
     t0 = time.perf_counter()
     results = {}
@@ -174,7 +184,10 @@ def fig4_study(setup: PlanarSetup, progress: bool = True) -> Fig4Study:
         kind, n, s = run
         results[run] = {**fit(setup, cases[run], (KINDS[kind], n, s), record=(n == setup.rep_n and s == 0)),
                         **robocal.kinematics.planar.correction_baselines(*cases[run])}
-    return Fig4Study(setup, cases, results, time.perf_counter() - t0)
+    seconds = time.perf_counter() - t0
+    if into is not None:
+        return Fig4Study(setup, {**into.cases, **cases}, {**into.results, **results}, into.seconds + seconds)
+    return Fig4Study(setup, cases, results, seconds)
 
 
 def where(mask, n_links, among=None) -> str:
@@ -527,6 +540,12 @@ def fig4_values(fig4: Fig4Study, floors: FloorStudy, target: ErrorTargetStudy, s
                fig4_holds_at=verdict["holds_at"],
                fig4_short_at=verdict["short_at"], fig4_floor_short_at=verdict["floor_short_at"],
                fig4_art_ratio_text=Markdown(", ".join(f"{v:.0f}×" for v in fig4.ratio("articulated")[big])))
+    # the other reading: two orders of magnitude in the RMS distance, 100² in MSE
+    art = fig4.ratio("articulated")
+    rms_meets = art >= CLAIM_FACTOR ** 2
+    out["fig4_verdict_rms_text"] = ("holds at every N ≥ 3" if rms_meets[big].all() else
+                                    f"holds {where(rms_meets, s.n_links, big)}" if rms_meets[big].any() else
+                                    "does not hold at any N ≥ 3") + f" ({CLAIM_FACTOR ** 2:.0f}× in MSE)"
     const = fig4.med("articulated", "test") / fig4.med("articulated", "constant")
     out["fig4_art_beats_const_text"] = Markdown(where(const < 1, s.n_links))
     # the training curves (N = rep_n, seed 0)

@@ -85,13 +85,15 @@ def test_scaled_before_equals_the_paper_under_each_reading(glued, n):
 def test_paper_ga_generation_counts(glued, n):
     to_paper, reached = glued[f"pga_generations_to_paper_{n}"], glued[f"pga_reached_{n}"]
     assert isinstance(to_paper, int) and isinstance(reached, bool)
+    # every run goes to its cap: the recorded test error never stops it
+    assert glued[f"pga_stop_{n}"] == "generations"
+    assert glued[f"pga_generations_{n}"] == glued[f"pga_cap_{n}"]
     if reached:
-        assert 1 <= to_paper <= glued[f"pga_cap_{n}"] and glued[f"pga_stop_{n}"] == "monitor_target"
-        assert glued[f"pga_generations_{n}"] == to_paper
+        assert 1 <= to_paper <= glued[f"pga_cap_{n}"]
     else:
-        assert to_paper == -1 and glued[f"pga_stop_{n}"] == "generations"
-        assert glued[f"pga_generations_{n}"] == glued[f"pga_cap_{n}"]
-        assert "not reached within" in glued[f"pga_reached_text_{n}"]
+        assert to_paper == -1 and "not reached within" in glued[f"pga_reached_text_{n}"]
+    # the mutation step is swept over at least three values and the reported one is among them
+    assert len(glued["pga_sigmas"]) >= 3 and glued[f"pga_sigma_{n}"] in glued["pga_sigmas"]
     # the literal GA cannot beat the least-squares optimum of its own data
     assert glued[f"pga_ratio_to_lm_{n}"] > 1
     assert glued[f"pga_mse_axis_{n}"] < paper.TABLE1_BEFORE[n]   # but it does improve
@@ -132,9 +134,13 @@ def test_unit_hypotheses_table(glued):
 def test_table1_verdicts_and_reading(glued):
     assert "per-axis" in glued["table1_reading"]
     for n in SIZES:
-        assert glued[f"verdict_table1_{n}"] == paper.verdict_value(glued[f"ga_mse_axis_{n}"], PAPER_MSE[n])
-        assert glued[f"verdict_table1_paper_ga_{n}"] == paper.verdict_value(glued[f"pga_mse_axis_{n}"],
-                                                                            PAPER_MSE[n])
+        ga, pga = glued[f"ga_mse_axis_{n}"], glued[f"pga_mse_axis_{n}"]
+        assert glued[f"verdict_table1_{n}"].startswith(paper.verdict_value(ga, PAPER_MSE[n]) + "; ours "
+                                                       + ("below" if ga < PAPER_MSE[n] else "above"))
+        assert glued[f"verdict_table1_paper_ga_{n}"].startswith(paper.verdict_value(pga, PAPER_MSE[n]) + "; "
+                                                                + ("above" if pga > PAPER_MSE[n] else "below"))
+        # the before row is matched by construction: never called a result
+        assert glued[f"verdict_table1_before_{n}"].startswith("set to the paper's value, not compared")
 
 
 @pytest.mark.notebook

@@ -8,6 +8,7 @@ import math
 import nbformat
 import numpy as np
 import pytest
+from _support import few_poses
 from nbtools import BOOK, prose_keys, run_notebook, skip_without_data
 
 import robocal
@@ -173,13 +174,14 @@ def test_few_pose_protocol(glued):
 @pytest.mark.notebook
 def test_few_pose_prose_follows_the_numbers(glued):
     """The section's comparisons are computed from its glued numbers (the prose's words are
-    picked by these codes), and the external figures are quoted from issue 11, not
-    attributed to the data's authors."""
+    picked by these codes), on the peer's own draws, beside the peer's published figures."""
     needs_data(glued)
     g = glued
     geo, hyb = g["ur10_proto_geo_mean"], g["ur10_proto_hyb_mean"]
-    assert g["ur10_proto_geo_vs_ext"] == (-1 if geo < 0.421 - 0.005 else
-                                          1 if geo > 0.421 + 0.005 else 0)
+    mu, sd = few_poses.PEER_N80["geometric"]
+    assert (mu, sd) == (0.4213, 0.0052)     # ../shared/peers/README.md, N = 80
+    assert g["ur10_proto_geo_vs_ext"] == (-1 if geo < mu - sd else 1 if geo > mu + sd else 0)
+    assert g["ur10_proto_draws"] == list(range(len(g["ur10_proto_draws"]))) and len(g["ur10_proto_draws"]) >= 2
     assert g["ur10_proto_geo_spread"] == pytest.approx(g["ur10_proto_geo_max"]
                                                        - g["ur10_proto_geo_min"])
     assert g["ur10_proto_lm_spread"] == pytest.approx(g["ur10_proto_lm_max"]
@@ -189,5 +191,16 @@ def test_few_pose_prose_follows_the_numbers(glued):
     assert g["ur10_proto_hyb_vs_geo"] == (0 if abs(hyb - geo) <= 1e-12 else np.sign(hyb - geo))
     nb = nbformat.read(BOOK / "07_real_ur10.ipynb", as_version=4)
     section = "\n".join(c.source for c in nb.cells
-                        if "0.421" in c.source or "ur10_proto" in c.source)
-    assert "issue 11" in section and "Landgraf" not in section
+                        if "few_poses" in c.source or "ur10_proto" in c.source)
+    assert "occamolab/lawkan" in section and "default_rng(1000 + s)" in section
+    assert "issue" not in section.lower() and "Landgraf" not in section
+
+
+def test_few_pose_draws_are_the_peers():
+    # draw s is the peer's permutation: np.random.default_rng(1000 + s), split at N
+    for s in (0, 9):
+        train, test = few_poses.protocol_draw(11911, 80, s)
+        perm = np.random.default_rng(1000 + s).permutation(11911)
+        assert np.array_equal(train, perm[:80]) and np.array_equal(test, perm[80:])
+    with pytest.raises(ValueError, match="n_train"):
+        few_poses.protocol_draw(10, 10, 0)

@@ -121,3 +121,20 @@ def test_compensation(glued):
     assert glued["nn_comp_nn_max"] < glued["nn_comp_naive_max"]
     # LM lands closer than its (tracker-noise-limited) test RMS
     assert glued["nn_comp_LM_rms"] < glued["nn_var_full_lm_test"]
+
+
+@pytest.mark.notebook
+def test_fig2_curve_direction_and_floor(glued):
+    # Fig. 2 as a curve: the ratio grows with the error size and shrinks with the box
+    widths, scales = glued["fig2c_widths"], glued["fig2c_scales"]
+    med = glued["fig2c_ratio_median"]          # (width, scale), before / after in RMS
+    assert widths == sorted(widths) and widths[-1] == 1.0 and 0.0 in scales and len(scales) >= 4
+    small, whole = 0, len(widths) - 1
+    one, big = scales.index(1.0), scales.index(max(scales))
+    assert med[small][big] > med[small][one] > med[whole][one]
+    # the floor (a robot without errors) grows with the span the network must rebuild
+    floor = glued["fig2c_floor_mm"]
+    assert floor[whole] > floor[small] > 0
+    # the ratio is about the uncorrected error over that floor
+    assert 0.2 < glued["fig2c_over_bound_min"] <= glued["fig2c_over_bound_max"] < 5
+    assert set(glued["fig2c_stops"]) <= {"plateau", "max_epochs"}

@@ -186,7 +186,7 @@ def values(c: Fig2Curve) -> dict:
     out = {"fig2c_widths": c.widths, "fig2c_scales": c.scales, "fig2c_n_seeds": len(c.seeds),
            "fig2c_ratio_median": med.tolist(), "fig2c_holds_at": holds,
            "fig2c_stops": sorted({str(s) for s in c.stops.ravel()}),
-           "fig2c_where_md": Markdown("; ".join(parts) + ".")}
+           "fig2c_where_md": Markdown("; ".join(parts) + "."), "fig2c_where_text": "; ".join(parts)}
     if 0.0 in c.scales:
         f = np.median(c.floor, axis=1)
         out.update(fig2c_floor_mm=f.tolist(), fig2c_floor_min=float(f.min()), fig2c_floor_max=float(f.max()))

@@ -33,8 +33,6 @@ from robocal import paper  # noqa: E402
 
 sys.path.insert(0, str(BOOK))   # the chapters' kernels start in book/, where _support lives
 import _support  # noqa: E402
-from _support import glue as support_glue  # noqa: E402
-from _support import tables as support_tables  # noqa: E402
 
 #: calls that only publish values
 GLUE_CALLS = {"glue", "publish", "glue_all"}
@@ -157,8 +155,14 @@ def test_table1_keys_of_the_prose_are_glued_from_robocal_paper(name):
 
 # --- book/_support ------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("module", [support_glue, support_tables], ids=lambda m: m.__name__)
-def test_support_doctests(module):
+SUPPORT_DOCTESTED = ("glue", "tables", "planar", "kr6", "fig7", "beyond", "appendix", "few_poses", "paper_ga",
+                     "fig2_curve")
+
+
+@pytest.mark.parametrize("name", SUPPORT_DOCTESTED)
+def test_support_doctests(name):
+    import importlib
+    module = importlib.import_module(f"_support.{name}")
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
 

@@ -7,7 +7,7 @@ dict of what it glues; ``*_table`` return ``(header, rows)`` for
 
 Examples
 --------
->>> rms(np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])) == np.sqrt(12.5)
+>>> bool(np.isclose(rms(np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])), np.sqrt(12.5)))
 True
 """
 from __future__ import annotations

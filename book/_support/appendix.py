@@ -142,6 +142,11 @@ def race_section(bench, sizes, max_seconds: float, rng, progress: bool = True) -
         values[f"race_time_{m}"] = [-1.0 if times[n].get(m) is None else float(times[n][m]) for n in sizes]
         if m != "ga":
             values[f"race_ratio_{m}"] = [float(ratios[n].get(m, -1.0)) for n in sizes]
+    for m in methods:   # the histories of the smallest size, thinned to at most 200 points
+        r = races[sizes[0]][m]
+        keep = np.unique(np.linspace(0, len(r.seconds) - 1, 200).astype(int))
+        for key in ("seconds", "train_mse", "val_mse"):
+            values[f"race_{key}_{m}"] = [float(v) for v in np.asarray(getattr(r, key))[keep]]
     return {"races": races, "methods": methods, "table": (header, rows), "values": values}
 
 

@@ -4,6 +4,7 @@ Without the data (the second fixture points ``data_path`` at an empty folder) it
 run and publish every number its prose shows, as "nan".
 """
 import math
+import re
 
 import nbformat
 import numpy as np
@@ -190,10 +191,13 @@ def test_few_pose_prose_follows_the_numbers(glued):
                                              < g["ur10_proto_lm_spread"])
     assert g["ur10_proto_hyb_vs_geo"] == (0 if abs(hyb - geo) <= 1e-12 else np.sign(hyb - geo))
     nb = nbformat.read(BOOK / "07_real_ur10.ipynb", as_version=4)
-    section = "\n".join(c.source for c in nb.cells
-                        if "few_poses" in c.source or "ur10_proto" in c.source)
+    heads = [i for i, c in enumerate(nb.cells) if c.source.startswith("## ")]
+    first = next(i for i in heads if nb.cells[i].source.startswith("## First result"))
+    end = next(i for i in heads if i > first)
+    section = "\n".join(c.source for c in nb.cells[first:end])
     assert "occamolab/lawkan" in section and "default_rng(1000 + s)" in section
-    assert "issue" not in section.lower() and "Landgraf" not in section
+    # the peer's figures are quoted from its repository; the data's authors are not quoted
+    assert not re.search(r"\bissue\b", section, re.I) and "Landgraf" not in section
 
 
 def test_few_pose_draws_are_the_peers():

@@ -17,6 +17,8 @@ True
 """
 from __future__ import annotations
 
+import re
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,8 +55,18 @@ def protocol_draw(n_rows: int, n_train: int, s: int) -> tuple:
     return perm[:n_train], perm[n_train:]
 
 
-def _mean_distance(model, q, measured) -> float:
-    return float(np.mean(np.linalg.norm(model.predict(q) - measured, axis=1)))
+def _mean_distance(model, q, measured, outside: list | None = None) -> float:
+    """Mean test distance; joint-range warnings are counted into ``outside`` instead of printed."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", robocal.calibration.JointRangeWarning)
+        pred = model.predict(q)
+    for w in caught:
+        m = re.search(r"(\d+) of (\d+) poses", str(w.message))
+        if issubclass(w.category, robocal.calibration.JointRangeWarning) and m and outside is not None:
+            outside.append(int(m.group(1)))
+        elif not issubclass(w.category, robocal.calibration.JointRangeWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return float(np.mean(np.linalg.norm(pred - measured, axis=1)))
 
 
 @dataclass
@@ -65,6 +77,7 @@ class FewPoseStudy:
     scores: dict          # model -> [mean test distance per draw], mm
     floor: list           # the all-pose fit on each draw's test poses (a diagnostic), mm
     choices: list         # (harmonics, network hidden) the hybrid chose per draw
+    outside: list         # per draw: test poses with a joint outside the range its maps were fitted on
     identified: object    # draw 0's identification table
     sigma_position: float
     sigma_orientation: float
@@ -80,7 +93,7 @@ def few_pose_study(robot, A, sigma_position: float, sigma_orientation: float, n_
     geo_all = robocal.calibrate(robot, A.q, A.measured_position, method="geometric", prior="none",
                                 **{**geo, "orientation": A.orientation}, **kw)
     scores = {m: [] for m in MODELS}
-    floor, choices, identified = [], [], None
+    floor, choices, outside, identified = [], [], [], None
     items = draws
     if progress:
         from tqdm.auto import tqdm
@@ -92,13 +105,15 @@ def few_pose_study(robot, A, sigma_position: float, sigma_orientation: float, n_
         hy = robocal.calibrate(robot, A.q[tr], A.measured_position[tr], method="hybrid_cv", rng=SEED_BASE + s,
                                **{**geo, "orientation": A.orientation[tr]}, **kw)
         fits.update(geometric=hy.parametric, hybrid_cv=hy)
+        beyond = []
         for m in MODELS:
-            scores[m].append(_mean_distance(fits[m], A.q[te], A.measured_position[te]))
+            scores[m].append(_mean_distance(fits[m], A.q[te], A.measured_position[te], beyond))
+        outside.append(max(beyond, default=0))
         floor.append(_mean_distance(geo_all, A.q[te], A.measured_position[te]))
         choices.append((hy.harmonics, hy.network_choice.hidden))
         if identified is None:
             identified = hy.parametric.info["identified"]
-    return FewPoseStudy(n_train, len(A) - n_train, draws, scores, floor, choices, identified,
+    return FewPoseStudy(n_train, len(A) - n_train, draws, scores, floor, choices, outside, identified,
                         sigma_position, sigma_orientation)
 
 
@@ -123,9 +138,9 @@ def summary_table(study: FewPoseStudy) -> tuple:
 def draw_table(study: FewPoseStudy) -> tuple:
     """``(header, rows)``: every draw, every model, and what the hybrid chose."""
     header = ["draw s (seed 1000 + s)", "frames", "LM", "joint frame + table fit", "CV hybrid",
-              "hybrid's choice (harmonics, network)"]
+              "hybrid's choice (harmonics, network)", "test poses beyond the maps' joint range"]
     rows = [[s, *(f"{study.scores[m][i]:.4f}" for m in MODELS),
-             "geometric fit only" if h == 0 and n is None else f"{h}, {n}"]
+             "geometric fit only" if h == 0 and n is None else f"{h}, {n}", study.outside[i]]
             for i, (s, (h, n)) in enumerate(zip(study.draws, study.choices))]
     return header, rows
 
@@ -165,7 +180,7 @@ KEYS = ("ur10_proto_n_test", "ur10_proto_sigma_p", "ur10_proto_sigma_o_mrad", "u
         "ur10_proto_n_determined", "ur10_proto_hyb_worse", "ur10_proto_geo_std", "ur10_proto_floor_min",
         "ur10_proto_floor_max", "ur10_proto_excess_min", "ur10_proto_excess_max", "ur10_proto_geo_spread",
         "ur10_proto_lm_spread", "ur10_proto_geo_vs_ext", "ur10_proto_narrower", "ur10_proto_hyb_vs_geo",
-        "ur10_proto_frames_std", "ur10_proto_hyb_std")
+        "ur10_proto_frames_std", "ur10_proto_hyb_std", "ur10_proto_outside_max")
 MD_KEYS = ("ur10_proto_geo_vs_ext_md", "ur10_proto_spread_md", "ur10_proto_hyb_vs_geo_md")
 
 
@@ -176,7 +191,7 @@ def values(study: FewPoseStudy) -> dict:
     sc = study.scores
     out = {"ur10_proto_n_test": float(study.n_test), "ur10_proto_sigma_p": study.sigma_position,
            "ur10_proto_sigma_o_mrad": 1e3 * study.sigma_orientation, "ur10_proto_draws": list(study.draws),
-           "ur10_peer_geo_text": PEER_TEXT}
+           "ur10_peer_geo_text": PEER_TEXT, "ur10_proto_outside_max": float(max(study.outside, default=0))}
     for m, key in SHORT.items():
         out[f"ur10_proto_{key}_mean"] = float(np.mean(sc[m]))
         out[f"ur10_proto_{key}_min"] = float(np.min(sc[m]))

@@ -138,6 +138,6 @@ def test_fig2_curve_direction_and_floor(glued):
     # the floor (a robot without errors) grows with the span the network must rebuild
     floor = glued["fig2c_floor_mm"]
     assert floor[whole] > floor[small] > 0
-    # the ratio is about the uncorrected error over that floor
-    assert 0.2 < glued["fig2c_over_bound_min"] <= glued["fig2c_over_bound_max"] < 5
+    # in the boxes the ratio is about the uncorrected error over that floor
+    assert 0.3 < glued["fig2c_over_bound_min"] <= glued["fig2c_over_bound_max"] < 2
     assert set(glued["fig2c_stops"]) <= {"plateau", "max_epochs"}

@@ -190,13 +190,15 @@ def values(c: Fig2Curve) -> dict:
     if 0.0 in c.scales:
         f = np.median(c.floor, axis=1)
         out.update(fig2c_floor_mm=f.tolist(), fig2c_floor_min=float(f.min()), fig2c_floor_max=float(f.max()))
-        # how closely the network follows "uncorrected / floor", over every (width, scale > 0)
+        # how closely the network follows "uncorrected / floor", over every box (width < 1) and scale > 0;
+        # over the whole range the wrist flip caps the ratio further (drawn apart)
         j = [k for k, s in enumerate(c.scales) if s > 0]
-        bound = np.median(c.before[:, j], axis=2) / f[:, None]
-        gap = med[:, j] / bound
+        i = [k for k, w in enumerate(c.widths) if w < 1.0]
+        bound = np.median(c.before[np.ix_(i, j)], axis=2) / f[i, None]
+        gap = med[np.ix_(i, j)] / bound
         out.update(fig2c_over_bound_min=float(gap.min()), fig2c_over_bound_max=float(gap.max()),
                    fig2c_follow_md=Markdown(
-                       f"The measured ratio lies between {gap.min():.2g} and {gap.max():.2g} times the dashed "
-                       "line at every point: the ratio is, to that factor, the uncorrected error divided by "
-                       "the network's floor"))
+                       f"In every box the measured ratio lies between {gap.min():.2g} and {gap.max():.2g} times "
+                       "the dashed line: the ratio is, to that factor, the uncorrected error divided by the "
+                       "network's floor"))
     return out

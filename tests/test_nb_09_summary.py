@@ -32,11 +32,23 @@ def glue_names(name: str) -> tuple:
     nb = nbformat.read(BOOK / name, as_version=4)
     literal, patterns, constants, dynamic = set(), [], set(), False
     any_call = []
+    sources = []
     for cell in nb.cells:
         if cell.cell_type != "code" or cell.source.lstrip().startswith("%%"):
             continue                                  # a cell magic is not Python
-        src = "\n".join(line for line in cell.source.splitlines()
-                        if not line.lstrip().startswith(("%", "!")))
+        sources.append("\n".join(line for line in cell.source.splitlines()
+                                  if not line.lstrip().startswith(("%", "!"))))
+    # the book/_support modules the chapter imports: the names of the values they return live there
+    for src in list(sources):
+        try:
+            tree = ast.parse(src)
+        except SyntaxError:
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module == "_support":
+                sources += [(BOOK / "_support" / f"{a.name}.py").read_text() for a in node.names
+                            if (BOOK / "_support" / f"{a.name}.py").exists()]
+    for src in sources:
         try:
             tree = ast.parse(src)
         except SyntaxError:                           # not Python: it glues nothing
@@ -46,6 +58,12 @@ def glue_names(name: str) -> tuple:
         for node in ast.walk(tree):
             if isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.JoinedStr):
                 any_call.append(_pattern(node.args[0]))
+            if isinstance(node, ast.keyword) and node.arg:      # dict(name=value), out.update(name=...)
+                constants.add(node.arg)
+            if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.JoinedStr):
+                any_call.append(_pattern(node.slice))            # values[f"name_{key}"] = ...
+            if isinstance(node, ast.DictComp) and isinstance(node.key, ast.JoinedStr):
+                any_call.append(_pattern(node.key))              # {f"name_{k}": v for k, v in ...}
             if isinstance(node, ast.Call) and _glues_many(node):
                 dynamic = True    # book/_support's glue_all(values) or Published.glue()
             if not (isinstance(node, ast.Call) and node.args

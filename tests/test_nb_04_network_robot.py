@@ -90,7 +90,10 @@ def test_ambiguity_bound(glued):
 
 @pytest.mark.notebook
 def test_variants_chosen_on_validation(glued):
-    assert glued["nn_variant_stops"] == ["plateau"]
+    # each variant stops on its holdout plateau or, at the quick parameters' cap, on max_epochs:
+    # which of the two depends on rounding (BLAS kernels), so the test asks for no particular one;
+    # the choice between variants below is made on held-out training poses either way
+    assert {"plateau"} <= set(glued["nn_variant_stops"]) <= {"plateau", "max_epochs"}
     for w in SETTINGS:
         val = {v: glued[f"nn_var_{w}_{v}_val"] for v in NON_PARAMETRIC}
         assert all(finite(x) for x in val.values())
@@ -121,3 +124,20 @@ def test_compensation(glued):
     assert glued["nn_comp_nn_max"] < glued["nn_comp_naive_max"]
     # LM lands closer than its (tracker-noise-limited) test RMS
     assert glued["nn_comp_LM_rms"] < glued["nn_var_full_lm_test"]
+
+
+@pytest.mark.notebook
+def test_fig2_curve_direction_and_floor(glued):
+    # Fig. 2 as a curve: the ratio grows with the error size and shrinks with the box
+    widths, scales = glued["fig2c_widths"], glued["fig2c_scales"]
+    med = glued["fig2c_ratio_median"]          # (width, scale), before / after in RMS
+    assert widths == sorted(widths) and widths[-1] == 1.0 and 0.0 in scales and len(scales) >= 4
+    small, whole = 0, len(widths) - 1
+    one, big = scales.index(1.0), scales.index(max(scales))
+    assert med[small][big] > med[small][one] > med[whole][one]
+    # the floor (a robot without errors) grows with the span the network must rebuild
+    floor = glued["fig2c_floor_mm"]
+    assert floor[whole] > floor[small] > 0
+    # in the boxes the ratio is about the uncorrected error over that floor
+    assert 0.3 < glued["fig2c_over_bound_min"] <= glued["fig2c_over_bound_max"] < 2
+    assert set(glued["fig2c_stops"]) <= {"plateau", "max_epochs"}

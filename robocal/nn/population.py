@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numba
 import numpy as np
@@ -34,11 +35,12 @@ from . import mlp as N
 
 __all__ = ["compiled", "Population", "same_training", "train_population"]
 
-ACT_CODES = {"linear": 0, "tanh": 1, "relu": 2, "sigmoid": 3, "elu": 4, "softplus": 5}
-LOSS_CODES = {"mae": 0, "mse": 1, "huber": 2}
-OPT_CODES = {"sgd": 0, "adam": 1, "adamw": 2, "rmsprop": 3}
+ACT_CODES = MappingProxyType({"linear": 0, "tanh": 1, "relu": 2, "sigmoid": 3, "elu": 4,
+                              "softplus": 5})
+LOSS_CODES = MappingProxyType({"mae": 0, "mse": 1, "huber": 2})
+OPT_CODES = MappingProxyType({"sgd": 0, "adam": 1, "adamw": 2, "rmsprop": 3})
 REASONS = ("plateau", "max_epochs", "no_holdout", "diverged")
-JIT = {"cache": True, "nogil": True, "fastmath": False}
+JIT = MappingProxyType({"cache": True, "nogil": True, "fastmath": False})
 
 
 def compiled(config: N.NetworkConfig) -> bool:

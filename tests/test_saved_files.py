@@ -72,3 +72,31 @@ def test_a_class_missing_from_the_table_is_refused_on_save(tmp_path):
     with pytest.raises(ValueError, match="Encoding: it is not a saved type"):
         robocal.save_result(bad, tmp_path / "x.json")
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.fixture(scope="module")
+def lm_file(tmp_path_factory):
+    r = robocal.kr6r900()
+    true = r.with_errors(robocal.random_errors(r, rng=1))
+    q = robocal.sample_joints(r, 30, rng=2)
+    path = tmp_path_factory.mktemp("tamper") / "lm.json"
+    robocal.save_result(robocal.calibrate(r, q, true.fk(q)[:, :3, 3], method="lm"), path)
+    return json.loads(path.read_text())
+
+
+@pytest.mark.parametrize("method", ["bogus", "nn", "hybrid_cv"])
+def test_a_tampered_method_is_refused_on_load(lm_file, method, tmp_path):
+    doc = json.loads(json.dumps(lm_file))
+    doc["result"]["fields"]["method"] = method
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    with pytest.raises(robocal.FileFormatError, match=r"result\.method.*" + method):
+        robocal.load_result(tmp_path / "r.json")
+
+
+def test_a_table_that_does_not_match_its_robot_is_refused_on_load(lm_file, tmp_path):
+    doc = json.loads(json.dumps(lm_file))
+    errors = doc["result"]["fields"]["errors"]["__ndarray__"]
+    errors[0] += 0.01                                   # rad: no longer robot - nominal
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    with pytest.raises(robocal.FileFormatError, match=r"result\.errors.*does not match"):
+        robocal.load_result(tmp_path / "r.json")

@@ -518,6 +518,13 @@ def _check_value(obj, where):
         _shape(f"{where}.errors", obj.errors, (n, 4), f"MDH errors for a robot of {n} joints")
         if not np.isfinite(obj.errors).all():
             raise _Bad(f"{where}.errors", "NaN/inf values")
+        if obj.method not in TABLE_RESULT_METHODS:
+            raise _Bad(f"{where}.method", f"expected one of {list(TABLE_RESULT_METHODS)} for a "
+                                          f"CalibrationResult, got {obj.method!r}")
+        gap = np.abs(obj.robot.mdh - (obj.nominal.mdh + obj.errors)).max()
+        if not gap <= 1e-9 * (1.0 + np.abs(obj.robot.mdh).max()):
+            raise _Bad(f"{where}.errors", f"the table does not match the robot: robot.mdh differs "
+                                          f"from nominal.mdh + errors by up to {gap:.3g} (rad/mm)")
         ident = obj.identifiability
         m = 4 * n
         if not isinstance(ident.names, list) or len(ident.names) != m:
@@ -724,6 +731,10 @@ def _check_mapped(obj, where):
         if key not in obj.history:
             raise _Bad(f"{where}.history[{key!r}]", "missing")
     _check_info(obj.info, f"{where}.info", "MappedCalibrationResult")
+
+
+#: The methods whose result is a :class:`CalibrationResult` (a table on a nominal robot).
+TABLE_RESULT_METHODS = ("lm", "ga", "de", "frames", "geometric")
 
 
 def _check_usable(obj, where="result"):

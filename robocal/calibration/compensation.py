@@ -45,8 +45,6 @@ class CompensationWarning(UserWarning):
     """Compensated commands that miss their targets or leave the joint limits."""
 
 
-
-
 def _targets(robot, q, targets) -> np.ndarray:
     if targets is None:
         return robot.fk(q)[:, :3, 3]

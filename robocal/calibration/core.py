@@ -51,8 +51,6 @@ TABLE_METHODS = ("lm", "ga", "de", "hybrid")
 CONDITION_RATIO = 1e3
 
 
-
-
 def _fit_frames(problem, rng=None, **options) -> Fit:
     """Base and tool frames only (:func:`robocal.calibration.fit_frames`), with the
     framed robot as the calibrated one."""
@@ -68,10 +66,6 @@ def _fit_frames(problem, rng=None, **options) -> Fit:
 METHODS = MappingProxyType({"lm": fit_lm, "ga": fit_ga, "de": fit_de, "nn": fit_nn,
                             "frames": _fit_frames, "hybrid": fit_hybrid,
                             "geometric": fit_geometric, "hybrid_cv": fit_hybrid_cv})
-
-
-
-
 
 
 def _positions(measured, n_rows: int, name: str) -> np.ndarray:
@@ -475,8 +469,6 @@ def _warn_frame_trap(problem) -> None:
                       "positions in a measuring device's frame or an unknown tool look like "
                       "this -- pass base='estimate', tool='estimate' to identify the frames "
                       "(or the known frames as 4x4 arrays)", UserWarning, stacklevel=3)
-
-
 
 
 def _estimated_frames(robot, q, measured, base, tool):

@@ -51,12 +51,6 @@ class UndeterminedFramesWarning(UserWarning):
     """The poses do not determine the base and tool frames (a degenerate pose set)."""
 
 
-
-
-
-
-
-
 def kabsch(points, reference) -> np.ndarray:
     """Closed-form rigid registration (Kabsch/Umeyama without scale).
 

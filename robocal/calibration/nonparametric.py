@@ -305,8 +305,6 @@ def fit_nn(problem: Problem, rng=None, inputs=NN_DEFAULTS["inputs"],
                                seconds=float(rec[-1, 1]), info=info)
 
 
-
-
 def paper_split(data, n_train: int = paper.SPLIT[0], n_test: int = paper.SPLIT[1], rng=None):
     """The paper's split of a :class:`robocal.Dataset`: (train, test), disjoint, random.
 

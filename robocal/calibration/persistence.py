@@ -138,30 +138,6 @@ def saved_type(name: str):
     return cls if isinstance(cls, type) and dataclasses.is_dataclass(cls) else None
 
 
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 # --------------------------------------------------------------------------- results
 def _float_out(v: float):
     return v if np.isfinite(v) else {"__float__": repr(v)}

@@ -268,8 +268,8 @@ _UNMOVED = {"03_ga_calibration", "04_network_robot", "05_ga_networks",
             "07_real_ur10", "07b_real_data_studies"}
 #: chapters that still fail each check below, until their code moves into book/_support
 #: (strict: a chapter that comes to pass must leave its set)
-NOT_YET = {"cells": _UNMOVED | {"10_appendix"},   # the appendix: its network-training-speed cell
-           "glue": _UNMOVED, "code": _UNMOVED}
+NOT_YET = {"cells": (_UNMOVED - {"05_ga_networks"}) | {"10_appendix"},   # the appendix: its
+           "glue": _UNMOVED, "code": _UNMOVED - {"05_ga_networks"}}        # training-speed cell
 
 
 def _as_code(path, check):

@@ -3,10 +3,13 @@
 ::
 
     robocal calibrate MEASUREMENTS.csv --robot ROBOT --unit {rad,deg} --out PREFIX
-                      [--method lm] [--frames {given,estimate}] [--holdout 0.2] [--seed 0] [-q]
+                      [--method lm] [--frames {given,estimate}] [--holdout 0.2] [--seed 0]
+                      [--fix NAME,...] [--max-rms MM] [--sigma-position MM]
+                      [--sigma-orientation DEG] [--force] [-q]
     robocal report RESULT.json [--test MEASUREMENTS.csv --unit {rad,deg}]
-    robocal compensate RESULT.json TARGETS.csv --unit {rad,deg} --out COMMANDS.csv
-    robocal export RESULT.json --urdf OUT.urdf [--name NAME]
+    robocal compensate RESULT.json TARGETS.csv --unit {rad,deg} --out COMMANDS.csv [--force]
+    robocal export RESULT.json --urdf OUT.urdf [--name NAME] [--effort E] [--velocity V]
+    robocal --version
 
 ``ROBOT`` is ``kr6r900``, ``ur10``, a TOML robot file or a URDF
 (:func:`robocal.load_robot`); measurement files are robocal's CSV format
@@ -25,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration.frames import FRAME_PARAMETERS
 from .calibration.report import accuracy_report
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
@@ -34,6 +36,10 @@ PROG = "robocal"
 
 class UsageError(ValueError):
     """Bad command-line input (exit status 2)."""
+
+
+class FitRefused(RuntimeError):
+    """A fit or a compensation whose result is refused (exit status 1, nothing written)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,14 +54,75 @@ def _progress(args, message: str) -> None:
         print(f"{PROG}: {message}", file=sys.stderr, flush=True)
 
 
-def _out_path(prefix: str, suffix: str = ".json") -> Path:
-    path = Path(prefix if prefix.endswith(suffix) else prefix + suffix)
-    if path.exists():
-        raise UsageError(f"--out: {path} exists; robocal never overwrites a file -- choose "
-                         "another --out or move the old file away")
-    if not path.parent.is_dir():
-        raise UsageError(f"--out: folder {path.parent} does not exist")
+def shown(text) -> str:
+    """``text`` safe for a terminal: control characters (escape codes, NUL) as escapes."""
+    text = str(text)
+    return text if text.isprintable() else "".join(
+        c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def _name(value, option) -> Path:
+    """A typed file name, refused when it cannot be one (empty, control characters, a BOM)."""
+    if not value:
+        raise UsageError(f"{option}: empty file name")
+    if value.startswith("\ufeff"):
+        raise UsageError(f"{option}: {shown(value)!r} starts with a byte-order mark (text "
+                         "copied from a file?); type the name again")
+    if not value.isprintable():
+        raise UsageError(f"{option}: {shown(value)!r} holds control characters; not a file "
+                         "name robocal reads or writes")
+    return Path(value)
+
+
+def _in_path(value, option, what="file") -> Path:
+    path = _name(value, option)
+    if path.is_symlink() and not path.exists():
+        raise UsageError(f"{option}: {shown(value)}: a link to a missing file")
+    if not path.exists():
+        raise UsageError(f"{option}: {shown(value)}: no such {what}")
+    if path.is_dir():
+        raise UsageError(f"{option}: {shown(value)}: is a folder, not a {what}")
     return path
+
+
+def _out_path(value, option="--out", suffix=".json") -> Path:
+    _name(value, option)
+    if value.endswith(("/", "\\")) or Path(value).name in ("", ".", ".."):
+        raise UsageError(f"{option}: {shown(value)!r} names a folder; give a file name")
+    path = Path(value if not suffix or value.endswith(suffix) else value + suffix)
+    if path.is_symlink() and not path.exists():
+        raise UsageError(f"{option}: {shown(path)} is a link to a missing file; robocal "
+                         "writes no file through it")
+    if path.is_dir():
+        raise UsageError(f"{option}: {shown(path)} is a folder; give a file name")
+    if path.exists():
+        raise UsageError(f"{option}: {shown(path)} exists; robocal never overwrites a file -- "
+                         f"choose another {option} or move the old file away")
+    if not path.parent.is_dir():
+        raise UsageError(f"{option}: folder {shown(path.parent)} does not exist")
+    return path
+
+
+def _robot_arg(value):
+    from .kinematics.robot_file import BUILT_IN
+    if value in BUILT_IN:
+        return value
+    if Path(value).suffix.lower() not in (".toml", ".urdf", ".xacro"):
+        raise UsageError(f"--robot: expected one of {sorted(BUILT_IN)}, a .toml robot file or a "
+                         f".urdf file, got {shown(value)!r}")
+    return _in_path(value, "--robot", "robot file")
+
+
+_PYTHON_HINTS = (("pass base='estimate', tool='estimate'", "pass --frames estimate"),
+                 ("base='estimate'", "--frames estimate"), ("fix=", "--fix "))
+
+
+def one_line(message) -> str:
+    """A warning as one terminal line, its Python hints worded as this command line's flags."""
+    text = " ".join(str(message).split())
+    for python, flag in _PYTHON_HINTS:
+        text = text.replace(python, flag)
+    return shown(text)
 
 
 def distance_stats(predicted, measured) -> dict:
@@ -104,11 +171,35 @@ def _parameters(result, q, measured) -> list:
             rows.append((names[i], float(values[i]), std.get(names[i]), unit))
     fit = (getattr(result, "info", {}) or {}).get("frames")
     if fit is not None and hasattr(fit, "std"):
-        values = np.concatenate([np.zeros(3), fit.base[:3, 3], fit.tool])
-        for name, v, s in zip(fit.parameters, values, fit.std):
-            unit = "rad" if name.startswith("base_r") else "mm"
-            rows.append((name, float(v) if unit == "mm" else None, float(s), unit))
+        rows += _frame_rows(fit)
     return rows
+
+
+def _frame_rows(fit) -> list:
+    """The estimated frames as rows: base roll/pitch/yaw (deg; R = Rz Ry Rx, the 1-sigma
+    carried over from the rotation vector's covariance), base and tool xyz (mm)."""
+    from .kinematics.rotations import rotation_to_rpy, rotvec_to_rotation
+    R0 = fit.base[:3, :3]
+    rpy = rotation_to_rpy(R0)
+    J = np.column_stack([(rotation_to_rpy(rotvec_to_rotation(h) @ R0) - rpy) / 1e-7
+                         for h in np.eye(3) * 1e-7])
+    std = np.sqrt(np.clip(np.diag(J @ fit.covariance[:3, :3] @ J.T), 0, None))
+    rows = [(f"base_{k}", float(np.rad2deg(v)), float(np.rad2deg(e)), "deg")
+            for k, v, e in zip(("roll", "pitch", "yaw"), rpy, std)]
+    values = np.concatenate([fit.base[:3, 3], fit.tool])
+    return rows + [(name, float(v), float(e), "mm")
+                   for name, v, e in zip(fit.parameters[3:], values, fit.std[3:])]
+
+
+#: A frame parameter less well determined than this (1 sigma) is warned about.
+POOR_FRAME = {"mm": 1.0, "deg": 0.1}
+
+
+def _undetermined(params) -> list:
+    poor = [f"{n} +- {s:.3g} {u}" for n, _, s, u in params
+            if n.startswith(("base_", "tool_")) and s is not None and s > POOR_FRAME[u]]
+    return [f"poorly determined frames ({', '.join(poor)}; above {POOR_FRAME['mm']:g} mm or "
+            f"{POOR_FRAME['deg']:g} deg): measure poses that turn every joint further"] if poor else []
 
 
 def _format_stats(label: str, s: dict) -> str:
@@ -124,16 +215,17 @@ def _report_lines(title, stats: dict, params: list, warns: list) -> list:
     if params:
         lines.append("identified parameters (rad, mm; +- 1 sigma from the Jacobian and residuals):")
         for name, value, std, unit in params:
-            if name == FRAME_PARAMETERS[0]:
+            if name == "base_roll":
                 lines.append("  frames, estimated before the table fit (base: the robot in the "
-                             "measuring frame, rotation vector; tool: the probe in the flange):")
-            v = "(rotation)" if value is None else f"{value:+.6e}"
+                             "measuring frame, roll/pitch/yaw R = Rz Ry Rx; tool: the probe in "
+                             "the flange):")
+            v = "-" if value is None else f"{value:+.6e}"
             s = "" if std is None else f" +- {std:.2e}"
             lines.append(f"  {name:<10} {v:>14}{s} {unit}")
     if warns:
         lines.append("warnings:")
         lines += [f"  - {w}" for w in warns]
-    return lines
+    return [shown(line) for line in lines]
 
 
 def _predict_nominal(result, robot, estimated: bool):
@@ -143,12 +235,29 @@ def _predict_nominal(result, robot, estimated: bool):
     return lambda q: nominal.fk(q)[:, :3, 3]
 
 
+def _inside(robot, q):
+    from .kinematics.serial import LIMIT_TOL
+    lim = robot.limits
+    return ((q >= lim[:, 0] - LIMIT_TOL) & (q <= lim[:, 1] + LIMIT_TOL)).all(axis=-1)
+
+
 def _read(path, unit, robot, name):
+    """The measurements of ``path``, refused (naming ``name`` and --unit) when their joints
+    do not fit ``robot``: another number of columns, or values outside its joint limits."""
     from .data.measurements import read_measurements
     m = read_measurements(path, unit)
     if m.q.shape[1] != robot.n_joints:
-        raise UsageError(f"{name}: {path} has {m.q.shape[1]} joint columns, the robot "
-                         f"{robot.name!r} has {robot.n_joints} joints")
+        raise UsageError(f"{name}: {shown(path)} has {m.q.shape[1]} joint columns, the robot "
+                         f"{shown(robot.name)!r} has {robot.n_joints} joints")
+    out = np.flatnonzero(~_inside(robot, m.q))
+    if out.size:
+        other = "deg" if unit == "rad" else "rad"
+        q_other = np.deg2rad(m.q) if unit == "rad" else np.rad2deg(m.q)
+        hint = (f"the values fit with --unit {other}" if _inside(robot, q_other).all()
+                else "check --unit, --robot and the order of the joint columns")
+        raise UsageError(f"{name}: {shown(path)}: {out.size} of {len(m)} rows (the first: "
+                         f"data row {out[0] + 1}) lie outside the joint limits of "
+                         f"{shown(robot.name)!r} read with --unit {unit}; {hint}")
     return m
 
 
@@ -163,29 +272,77 @@ def _split(n: int, holdout: float, seed: int):
 
 
 # --------------------------------------------------------------------------- commands
+def _fit(calibrate, robot, q, m, args, **kw):
+    """``calibrate`` with the command line's options, its warnings caught (one line each)."""
+    if args.fix:
+        kw["fix"] = [f.strip() for f in args.fix.split(",") if f.strip()]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            result = calibrate(robot, q, m, method=args.method, rng=np.random.default_rng(
+                np.random.SeedSequence([args.seed, 2])), **kw)
+        except ValueError as e:
+            if "fix" in kw and "'fix'" in str(e):
+                raise UsageError(f"--fix: --method {args.method} cannot hold parameters in "
+                                 "this version of robocal") from None
+            raise
+    return result, list(dict.fromkeys(one_line(w.message) for w in caught))
+
+
+def _check_frames(args, robot, q, m) -> None:
+    """The tracker-frame trap: positions far from the robot's flange that a fit of the frames
+    alone explains are in a measuring device's frame."""
+    from .guards import MAX_RMS_MM, frames_only_rms, rms
+    if args.frames != "given" or args.method == "frames" or args.force:
+        return
+    nominal = rms(robot.fk(q)[:, :3, 3] - m)
+    framed = frames_only_rms(robot, q, m)
+    if nominal > 10 * MAX_RMS_MM and framed * 10 < nominal:
+        raise UsageError(f"--frames given: the positions lie {nominal:.0f} mm RMS from the "
+                         f"robot's flange, {framed:.3g} mm once base and tool frames are fitted: "
+                         "they are in a measuring device's frame -- pass --frames estimate "
+                         "(or --force to calibrate in the robot's frames anyway)")
+
+
 def cmd_calibrate(args) -> int:
     from .calibration import calibrate
     from .calibration.persistence import save_result
+    from .guards import check_fit, rms
     from .kinematics.robot_file import load_robot
+    source = _in_path(args.measurements, "MEASUREMENTS", "measurement file")
+    robot_arg = _robot_arg(args.robot)
     out = _out_path(args.out)
-    robot = load_robot(args.robot)
-    data = _read(args.measurements, args.unit, robot, "MEASUREMENTS")
+    if not (args.max_rms > 0 and args.sigma_position > 0 and args.sigma_orientation > 0):
+        raise UsageError("--max-rms, --sigma-position, --sigma-orientation: expected numbers > 0")
+    robot = load_robot(robot_arg)
+    data = _read(source, args.unit, robot, "MEASUREMENTS")
     train, val = _split(len(data), args.holdout, args.seed)
     q, m = data.q[train], data.measured_position[train]
-    frames = {"base": "estimate", "tool": "estimate"} if args.frames == "estimate" else {}
-    extra = {} if not len(val) else {"q_val": data.q[val], "measured_val": data.measured_position[val]}
-    _progress(args, f"calibrating {robot.name or args.robot} with {args.method} on {len(train)} "
-                    f"poses ({len(val)} held out) ...")
+    _check_frames(args, robot, q, m)
+    kw = {"base": "estimate", "tool": "estimate"} if args.frames == "estimate" else {}
+    if len(val):
+        kw.update(q_val=data.q[val], measured_val=data.measured_position[val])
+    orientation = getattr(data, "orientation", None)
+    if orientation is not None and args.method in ("geometric", "hybrid_cv"):
+        kw.update(orientation=orientation[train], sigma_position=args.sigma_position,
+                  sigma_orientation=np.deg2rad(args.sigma_orientation))
+    _progress(args, f"calibrating {shown(robot.name or args.robot)} with {args.method} on "
+                    f"{len(train)} poses ({len(val)} held out) ...")
     t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = calibrate(robot, q, m, method=args.method,
-                           rng=np.random.default_rng(np.random.SeedSequence([args.seed, 2])),
-                           **frames, **extra)
-    warns = list(dict.fromkeys(str(w.message) for w in caught))
+    result, warns = _fit(calibrate, robot, q, m, args, **kw)
+    if orientation is not None and "orientation" not in kw:
+        warns.append(f"{shown(data.path)} holds orientations; --method {args.method} fits "
+                     "positions only (--method geometric uses both)")
+    _progress(args, f"done in {time.perf_counter() - t0:.1f} s")
+    check = check_fit(robot, q, m, rms(result.predict(q) - m), sigma=args.sigma_position,
+                      limit=args.max_rms, unit=args.unit)
+    if not check.ok:
+        if not args.force:
+            raise FitRefused(f"{shown(data.path)}: {check.message()}; nothing written "
+                             "(--force writes it anyway)")
+        warns.append(check.message())
     for w in warns:
         _progress(args, f"warning: {w}")
-    _progress(args, f"done in {time.perf_counter() - t0:.1f} s")
     nominal = _predict_nominal(result, robot, args.frames == "estimate")
     stats = {"nominal, training": distance_stats(nominal(q), m),
              "calibrated, training": distance_stats(result.predict(q), m)}
@@ -194,6 +351,7 @@ def cmd_calibrate(args) -> int:
         stats["calibrated, holdout"] = distance_stats(result.predict(data.q[val]),
                                                       data.measured_position[val])
     params = _parameters(result, q, m)
+    warns += _undetermined(params)
     summary = {"measurements": str(data.path), "unit": args.unit, "robot": str(args.robot),
                "method": args.method, "frames": args.frames, "seed": args.seed,
                "holdout": args.holdout, "train_rows": train.tolist(),
@@ -201,18 +359,16 @@ def cmd_calibrate(args) -> int:
                "parameters": [{"name": p[0], "value": p[1], "std": p[2], "unit": p[3]}
                               for p in params]}
     save_result(result, out, data=summary)
-    title = (f"{PROG} calibrate: {robot.name or args.robot}, method {args.method}, "
+    title = (f"{PROG} calibrate: {shown(robot.name or args.robot)}, method {args.method}, "
              f"{len(train)} training poses, {len(val)} held out (seed {args.seed})")
     print("\n".join(_report_lines(title, stats, params, warns)))
-    print(f"wrote {out}")
+    print(f"wrote {shown(out)}")
     return EXIT_OK
 
 
-def _load(path):
+def _load(value, option="RESULT"):
     from .calibration.persistence import load_result, read_result_document
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError(f"RESULT: {path}: no such file")
+    path = _in_path(value, option, "result file")
     result = load_result(path)
     return result, _stored_report(read_result_document(path).get("summary", {}), path)
 
@@ -253,48 +409,94 @@ def _stored_report(summary: dict, path) -> dict:
     if not isinstance(robot, dict):
         bad("summary.robot", "a dict")
     kind = summary.get("type")
-    return {"stats": stats,
+    train = data.get("train_rows", [])
+    return {"stats": stats, "measurements": data.get("measurements"), "unit": data.get("unit"),
+            "train_rows": train if isinstance(train, list) and
+            all(isinstance(i, int) and not isinstance(i, bool) for i in train) else [],
             "parameters": [(q["name"], q["value"], q["std"], q["unit"]) for q in params],
             "warnings": warns, "robot": str(robot.get("name", "?")),
             "type": kind if isinstance(kind, str) else None}
 
 
+def _training_rows(stored, test) -> int:
+    """How many rows of ``test`` are training rows of the result (same joints and position),
+    when the training file named in the result is still there."""
+    from .data.measurements import read_measurements
+    try:
+        train = read_measurements(stored["measurements"], stored["unit"])
+        rows = np.asarray(stored["train_rows"], int)
+        train = np.hstack([train.q, train.measured_position])[rows[(rows >= 0) & (rows < len(train))]]
+    except (TypeError, ValueError, OSError):
+        return 0
+    seen = {tuple(np.round(r, 9)) for r in train}
+    return sum(tuple(np.round(r, 9)) in seen for r in np.hstack([test.q, test.measured_position]))
+
+
 def cmd_report(args) -> int:
-    result, stored = _load(args.result)
-    stats = dict(stored["stats"])
-    params = stored["parameters"]
-    if args.test:
+    from .guards import MAX_RMS_MM, frames_only_rms
+    if args.test is not None:
+        test_path = _in_path(args.test, "--test", "measurement file")
         if args.unit is None:
             raise UsageError("--unit: required with --test (the joint unit of the file, rad "
                              "or deg; never guessed)")
-        robot = result.robot
-        test = _read(args.test, args.unit, robot, "--test")
-        stats["calibrated, test"] = distance_stats(result.predict(test.q), test.measured_position)
+    result, stored = _load(args.result)
+    stats, warns = dict(stored["stats"]), list(stored["warnings"])
+    if args.test is not None:
+        test = _read(test_path, args.unit, result.robot, "--test")
+        x = test.measured_position
+        stats["nominal, test"] = distance_stats(result.nominal.fk(test.q)[:, :3, 3], x)
+        stats["calibrated, test"] = distance_stats(result.predict(test.q), x)
+        shared = _training_rows(stored, test)
+        if shared:
+            warns.append(f"{shared} of {len(test)} rows of --test {shown(args.test)} are "
+                         "training rows of this result: the test line is no independent check")
+        if stats["calibrated, test"]["rms"] > MAX_RMS_MM:
+            warns.append(f"--test {shown(args.test)} lies {stats['calibrated, test']['rms']:.4g} mm "
+                         f"RMS from the calibrated model, {frames_only_rms(result.robot, test.q, x):.3g}"
+                         " mm once its frames are fitted again: another tracker set-up, another "
+                         "robot or another --unit?")
     title = (f"{PROG} report: {args.result}: {stored['type'] or type(result).__name__}, "
              f"method {getattr(result, 'method', '?')}, robot {stored['robot']}")
-    print("\n".join(_report_lines(title, stats, params, stored["warnings"])))
+    print("\n".join(_report_lines(title, stats, stored["parameters"], warns)))
     return EXIT_OK
 
 
 def cmd_compensate(args) -> int:
     from .calibration.compensation import compensate
     from .data.measurements import write_measurements
-    from .kinematics.serial import within_limits
+    from .guards import MAX_RMS_MM, rms
     result, _ = _load(args.result)
-    out = _out_path(args.out, ".csv")
+    source = _in_path(args.targets, "TARGETS", "measurement file")
+    out = _out_path(args.out, "--out", ".csv")
     robot = result.robot
-    targets = _read(args.targets, args.unit, robot, "TARGETS")
+    targets = _read(source, args.unit, robot, "TARGETS")
+    x = targets.measured_position
+    seed = rms(result.nominal.fk(targets.q)[:, :3, 3] - x)
+    if seed > 20 * MAX_RMS_MM and not args.force:       # the seeds are not near the targets
+        raise UsageError(f"TARGETS: {shown(source)}: the nominal joints lie {seed:.0f} mm RMS from "
+                         "their targets: is --unit right, are the targets in the frame the "
+                         "result was calibrated in? (--force compensates anyway)")
     _progress(args, f"compensating {len(targets)} targets ...")
-    q_cmd = compensate(result, robot, targets.q, targets.measured_position)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # the misses are counted below
+        q_cmd = compensate(result, robot, targets.q, x)
     reached = result.predict(q_cmd)
-    gap = distance_stats(reached, targets.measured_position)
-    outside = int(np.count_nonzero(~within_limits(robot, q_cmd)))
+    gap = distance_stats(reached, x)
+    outside = int(np.count_nonzero(~_inside(robot, q_cmd)))
+    missed = int(np.count_nonzero(np.linalg.norm(reached - x, axis=1) > args.max_miss))
+    line = (f"{PROG} compensate: {len(q_cmd)} commands; modelled distance to the targets: "
+            f"max {gap['max']:.3g} mm, rms {gap['rms']:.3g} mm")
+    if (missed or outside) and not args.force:
+        raise FitRefused(f"{line}; {missed} miss by more than --max-miss {args.max_miss:g} mm, "
+                         f"{outside} lie outside the joint limits: nothing written (check "
+                         "--unit and TARGETS; --force writes them anyway)")
     write_measurements(out, q_cmd, reached, args.unit)
-    print(f"{PROG} compensate: {len(q_cmd)} commands; modelled distance to the targets: "
-          f"max {gap['max']:.3g} mm, rms {gap['rms']:.3g} mm")
-    if outside:
-        print(f"warning: {outside} commands lie outside the joint limits")
-    print(f"wrote {out}")
+    print(line)
+    for n, what in ((missed, f"miss their targets by more than {args.max_miss:g} mm"),
+                    (outside, "lie outside the joint limits")):
+        if n:
+            print(f"warning: {n} commands {what}")
+    print(f"wrote {shown(out)}")
     return EXIT_OK
 
 
@@ -305,34 +507,37 @@ def cmd_export(args) -> int:
     from .kinematics.serial import SerialRobot
     from .kinematics.urdf import from_urdf, to_urdf
     source = args.result
-    if source in BUILT_IN or Path(source).suffix.lower() in (".toml", ".urdf"):
+    if source not in BUILT_IN:
+        _in_path(source, "RESULT", "result or robot file")
+    out = _out_path(args.urdf, "--urdf", "")
+    if source in BUILT_IN or Path(source).suffix.lower() in (".toml", ".urdf", ".xacro"):
         robot = load_robot(source)
         what = robot
     else:
         what, _ = _load(source)
         robot = what if isinstance(what, SerialRobot) else getattr(what, "robot", None)
-    out = Path(args.urdf)
-    if out.exists():
-        raise UsageError(f"--urdf: {out} exists; robocal never overwrites a file")
-    text = to_urdf(what, name=args.name)
+    text = to_urdf(what, name=args.name, effort=args.effort, velocity=args.velocity)
     q = sample_joints(robot, 1000, rng=0)
     back = from_urdf(text).fk(q)
     fk = robot.fk(q)
     diff = float(np.abs(back[:, :3, 3] - fk[:, :3, 3]).max())
     rot = float(np.abs(back[:, :3, :3] - fk[:, :3, :3]).max())
     atomic_write(out, text)
-    print(f"{PROG} export: {robot.name or source}, {robot.n_joints} revolute joints; read back, "
-          f"the URDF's FK matches to {diff:.2g} mm (rotation {rot:.2g}) on 1000 random joints")
-    print(f"wrote {out}")
+    print(f"{PROG} export: {shown(robot.name or source)}, {robot.n_joints} revolute joints; read "
+          f"back, the URDF's FK matches to {diff:.2g} mm (rotation {rot:.2g}) on 1000 random joints")
+    print(f"wrote {shown(out)}")
     return EXIT_OK
 
 
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``robocal`` command."""
+    from . import __version__
     from .calibration.core import METHODS
+    from .guards import MAX_RMS_MM, SIGMA_ORIENTATION_RAD, SIGMA_POSITION_MM
     p = _Parser(prog=PROG, description="Robot calibration from measured flange positions "
                 "(millimetres, radians). Run 'robocal COMMAND --help' for each command.")
+    p.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     c = sub.add_parser("calibrate", help="calibrate a robot from a measurement CSV",
                        description="Calibrate ROBOT from MEASUREMENTS (CSV: q1..qn, x, y, z; "
@@ -353,6 +558,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fraction of the poses held out for validation (default 0)")
     c.add_argument("--seed", type=int, default=0, help="seed of the holdout split and of the "
                    "population methods (default 0)")
+    c.add_argument("--fix", metavar="NAME,...", help="hold these parameters at their nominal "
+                   "values (names as the report prints them, e.g. dtheta1,dd1)")
+    c.add_argument("--max-rms", type=float, default=MAX_RMS_MM, metavar="MM",
+                   help=f"refuse a fit that leaves more than this RMS (default {MAX_RMS_MM:g} mm: "
+                        "a geometric calibration of an industrial arm leaves under 1 mm)")
+    c.add_argument("--sigma-position", type=float, default=SIGMA_POSITION_MM, metavar="MM",
+                   help=f"the tracker's position noise per axis (default {SIGMA_POSITION_MM:g} mm: "
+                        "the median of the tracker's own standard deviations in the "
+                        "ipa-robot-accuracy UR10 data, series B-D)")
+    c.add_argument("--sigma-orientation", type=float, metavar="DEG",
+                   default=float(np.rad2deg(SIGMA_ORIENTATION_RAD)),
+                   help="the tracker's orientation noise per axis, with orientation columns "
+                        f"(default {np.rad2deg(SIGMA_ORIENTATION_RAD):g} deg, same source)")
+    c.add_argument("--force", action="store_true", help="write the result even when the "
+                   "checks refuse it (the warning is stored with it)")
     c.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     c.set_defaults(run=cmd_calibrate)
     r = sub.add_parser("report", help="print the report of a saved result",
@@ -372,6 +592,11 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--unit", required=True, choices=("rad", "deg"),
                    help="joint unit of TARGETS.csv, also used for COMMANDS.csv")
     k.add_argument("--out", required=True, metavar="COMMANDS.csv", help="never overwritten")
+    k.add_argument("--max-miss", type=float, default=0.01, metavar="MM",
+                   help="refuse commands whose modelled position misses its target by more "
+                        "(default 0.01 mm)")
+    k.add_argument("--force", action="store_true", help="write the commands even when some "
+                   "miss or lie outside the joint limits")
     k.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     k.set_defaults(run=cmd_compensate)
     e = sub.add_parser("export", help="write a URDF of a calibrated result or a robot",
@@ -381,6 +606,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("result", metavar="RESULT")
     e.add_argument("--urdf", required=True, metavar="OUT.urdf", help="never overwritten")
     e.add_argument("--name", help="the URDF robot name (default: the robot's name)")
+    e.add_argument("--effort", type=float, default=0.0, metavar="NM", help="the <limit effort> "
+                   "of every joint (default 0: robocal does not know it)")
+    e.add_argument("--velocity", type=float, default=0.0, metavar="RAD_S", help="the <limit "
+                   "velocity> of every joint (default 0)")
     e.set_defaults(run=cmd_export)
     return p
 
@@ -395,19 +624,25 @@ def main(argv=None) -> int:
     """
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
-        if args.command is None:
-            parser.print_help(sys.stderr)
-            return EXIT_USAGE
-        return args.run(args)
-    except SystemExit as e:          # --help
+        with warnings.catch_warnings():
+            warnings.showwarning = lambda message, *a, **k: print(
+                f"{PROG}: warning: {one_line(message)}", file=sys.stderr)
+            args = parser.parse_args(argv)
+            if args.command is None:
+                parser.print_help(sys.stderr)
+                return EXIT_USAGE
+            return args.run(args)
+    except SystemExit as e:          # --help, --version
         return int(e.code or 0)
+    except FitRefused as e:
+        print(f"{PROG}: refused: {e}", file=sys.stderr)
+        return EXIT_FAILURE
     except np.linalg.LinAlgError as e:
         print(f"{PROG}: failed: {e}", file=sys.stderr)
         return EXIT_FAILURE
     except (UsageError, ValueError, FileNotFoundError, FileExistsError, IsADirectoryError,
             NotADirectoryError, PermissionError, UnicodeDecodeError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
+        print(f"{PROG}: error: {shown(e)}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:          # e.g. piped into head
         return EXIT_FAILURE
@@ -415,5 +650,5 @@ def main(argv=None) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_FAILURE
     except Exception as e:           # a failure while computing or writing
-        print(f"{PROG}: failed: {type(e).__name__}: {e}", file=sys.stderr)
+        print(f"{PROG}: failed: {type(e).__name__}: {shown(e)}", file=sys.stderr)
         return EXIT_FAILURE

@@ -75,15 +75,23 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
     # identified parameters with uncertainties, and the estimated frames
     assert re.search(r"dtheta2 +[-+]\d\.\d+e[-+]\d+ \+- \d\.\d+e[-+]\d+ rad", out)
     assert re.search(r"base_x +\+2\.49\d+e\+03 \+- ", out)
+    # the base rotation as roll/pitch/yaw in degrees (set: 0.01, -0.02, 2.0 rad)
+    for name, deg in (("base_roll", 0.573), ("base_pitch", -1.146), ("base_yaw", 114.59)):
+        value = re.search(rf"{name} +(\S+) \+- \S+ deg", out).group(1)
+        assert abs(float(value) - deg) < 0.05, name
     assert "warnings:" not in out
     assert f"wrote {files / 'r1.json'}" in out
 
 
-def test_frame_trap_shows_in_the_report(files, capsys):
+def test_frame_trap_exits_2_with_the_flag_to_pass(files, capsys):
     code, out, err = run(capsys, "calibrate", files / "tracker.csv", "--robot", "kr6r900",
                          "--unit", "deg", "--out", files / "trap", "-q")
-    assert code == 0 and err == ""                               # -q: nothing on stderr
-    assert "warnings:" in out and "base='estimate', tool='estimate'" in out
+    assert code == 2 and out == "" and "pass --frames estimate" in err
+    assert "base='estimate'" not in err and not (files / "trap.json").exists()
+    code, out, err = run(capsys, "calibrate", files / "tracker.csv", "--robot", "kr6r900",
+                         "--unit", "deg", "--out", files / "trap", "-q", "--force")
+    assert code == 0 and (files / "trap.json").exists()
+    assert "warnings:" in out and "the fit leaves" in out
     assert stats_line(out, "nominal, training")[1] > 1000
 
 
@@ -125,7 +133,7 @@ def test_never_overwrites(files, estimated, capsys):
      "broken.csv, line 3, column 'q2': not a number: 'abc'"),
     (["calibrate", "{d}/tracker.csv", "--robot", "kr6r900", "--unit", "deg", "--out",
       "{d}/nofolder/x"], "--out: folder"),
-    (["report", "{d}/nothing.json"], "RESULT: {d}/nothing.json: no such file"),
+    (["report", "{d}/nothing.json"], "RESULT: {d}/nothing.json: no such result file"),
     (["report", "{d}/tracker.csv"], "not a robocal result file"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ])

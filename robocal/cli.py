@@ -87,7 +87,7 @@ def _in_path(value, option, what="file") -> Path:
 
 def _out_path(value, option="--out", suffix=".json") -> Path:
     _name(value, option)
-    if value.endswith(("/", "\\")) or Path(value).name in ("", ".", ".."):
+    if value.endswith(("/", "\\")) or Path(value).name in ("", ".", "..") or Path(value).is_dir():
         raise UsageError(f"{option}: {shown(value)!r} names a folder; give a file name")
     path = Path(value if not suffix or value.endswith(suffix) else value + suffix)
     if path.is_symlink() and not path.exists():
@@ -114,6 +114,7 @@ def _robot_arg(value):
 
 
 _PYTHON_HINTS = (("pass base='estimate', tool='estimate'", "pass --frames estimate"),
+                 ("unit='rad'", "--unit rad"), ("unit='deg'", "--unit deg"),
                  ("base='estimate'", "--frames estimate"), ("fix=", "--fix "))
 
 
@@ -245,7 +246,10 @@ def _read(path, unit, robot, name):
     """The measurements of ``path``, refused (naming ``name`` and --unit) when their joints
     do not fit ``robot``: another number of columns, or values outside its joint limits."""
     from .data.measurements import read_measurements
-    m = read_measurements(path, unit)
+    try:
+        m = read_measurements(path, unit)
+    except ValueError as e:
+        raise UsageError(f"{name}: {one_line(e)}") from None
     if m.q.shape[1] != robot.n_joints:
         raise UsageError(f"{name}: {shown(path)} has {m.q.shape[1]} joint columns, the robot "
                          f"{shown(robot.name)!r} has {robot.n_joints} joints")

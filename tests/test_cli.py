@@ -118,7 +118,7 @@ def test_never_overwrites(files, estimated, capsys):
     (["calibrate", "{d}/tracker.csv", "--robot", "kr6r900", "--out", "{d}/x"],
      "the following arguments are required: --unit"),
     (["calibrate", "{d}/tracker.csv", "--robot", "kr6r900", "--unit", "rad", "--out", "{d}/x"],
-     "tracker.csv: the file says joints in deg, but unit='rad'"),
+     "MEASUREMENTS: {d}/tracker.csv: the file says joints in deg, but --unit rad"),
     (["calibrate", "{d}/missing.csv", "--robot", "kr6r900", "--unit", "rad", "--out", "{d}/x"],
      "missing.csv"),
     (["calibrate", "{d}/tracker.csv", "--robot", "kr16", "--unit", "deg", "--out", "{d}/x"],

@@ -28,8 +28,22 @@ def synthetic_row(k: int) -> str:
 def write_series(root, lines, series="C"):
     f = root / data_ipa.SERIES_FILES[series]
     f.parent.mkdir(parents=True, exist_ok=True)
-    f.write_text("\r\n".join(lines))
+    f.write_text("\r\n".join(lines) + "\r\n")
     return f
+
+
+@needs_data
+def test_a_series_d_copy_cut_inside_its_last_number_is_refused(tmp_path):
+    real = data_ipa.series_file(series="D").read_bytes()
+    assert real.endswith(b"\r\n")
+    f = tmp_path / data_ipa.SERIES_FILES["D"]
+    f.parent.mkdir(parents=True)
+    f.write_bytes(real[:-3])                   # "...0,0011484\r\n" -> "...0,001148"
+    with pytest.raises(robocal.FileFormatError, match=r"measurements_iso_cubes.csv, line 633: "
+                       "the last line has no line break.*cut short"):
+        robocal.load_ipa(tmp_path, series="D")
+    f.write_bytes(real[:-2] + b"\n")           # another line break is fine
+    assert len(robocal.load_ipa(tmp_path, series="D")) == 632
 
 
 def test_synthetic_file_units_and_conventions(tmp_path):

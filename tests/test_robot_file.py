@@ -205,3 +205,32 @@ def test_bad_frames_are_refused(tracker_data, kwargs, message):
     r, d, _, _, m = tracker_data
     with pytest.raises(ValueError, match=message):
         robocal.calibrate(r, d.q, m, **kwargs)
+
+
+KR6 = (Path(__file__).resolve().parents[1] / "examples" / "kr6r900.toml").read_text()
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('length_unit = "mm"', 'length_unit = "m"', "would be 1415 m long: lengths in mm where metres"),
+    ('angle_unit = "deg"', 'angle_unit = "rad"', r"joint 2\): an angle beyond one turn \(90 rad\): "
+                                                 "degrees with angle_unit = 'rad'"),
+    ("limits = [-350, 350]", "limits = [-3500, 3500]", "joint 6 would turn 7000 deg"),
+])
+def test_mismatched_units_are_refused(tmp_path, old, new, message):
+    assert old in KR6
+    f = write(tmp_path, KR6.replace(old, new))
+    with pytest.raises(robocal.FileFormatError, match="arm.toml: .*" + message):
+        load_robot(f)
+
+
+def test_absurd_lengths_and_limits_from_any_source(tmp_path):
+    from robocal.kinematics.robot_file import check_plausible
+    r = robocal.kr6r900()
+    small = robocal.SerialRobot(r.mdh * [1, 1e-3, 1, 1e-3], np.eye(4), np.eye(4), r.limits,
+                                r.joint_sign, "tiny")
+    with pytest.raises(ValueError, match="tiny: the arm would be 1.42 mm long: lengths in metres"):
+        check_plausible(small, "tiny")
+    stiff = robocal.SerialRobot(r.mdh, r.base, r.flange, np.deg2rad(r.limits), r.joint_sign)
+    with pytest.raises(ValueError, match="no joint turns more than 12.2 deg: limits in radians"):
+        check_plausible(stiff, "stiff")
+    assert check_plausible(r, "kr6") is r

@@ -282,3 +282,29 @@ def test_a_cv_hybrid_exports_only_when_it_is_geometric():
     q = robocal.sample_joints(Mapped.robot, 50, rng=0)
     back = from_urdf(to_urdf(Mapped())).fk(q)
     np.testing.assert_allclose(back, Mapped.robot.fk(q), atol=1e-9)
+
+
+def _revolute(name, parent, child, xyz="0 0 0.4"):
+    return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="0" velocity="0"/></joint>')
+
+
+def test_detached_loops_mismatched_units_and_xacro_are_refused(tmp_path):
+    links = "".join(f'<link name="{k}"/>' for k in "abcde")
+    chain = _revolute("j1", "a", "b") + _revolute("j2", "b", "c")
+    with pytest.raises(ValueError, match=r"joints \['l1', 'l2'\] are not connected to the root "
+                                         "link 'a'"):
+        from_urdf(f'<robot name="x">{links}{chain}{_revolute("l1", "d", "e")}'
+                  f'{_revolute("l2", "e", "d")}</robot>')
+    with pytest.raises(ValueError, match="the arm would be 800 m long: lengths in mm where metres"):
+        from_urdf(f'<robot name="x">{links}{chain.replace("0 0 0.4", "0 0 400")}</robot>')
+    with pytest.raises(ValueError, match="joint 1 would turn 340 rad|would turn 1.948e\\+04 deg"):
+        from_urdf(f'<robot name="x">{links}{chain.replace("-3", "-170").replace(chr(34) + "3", chr(34) + "170")}</robot>')
+    f = tmp_path / "arm.urdf.xacro"
+    f.write_text('<robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+                 '<xacro:include filename="arm_macro.xacro"/><xacro:arm prefix=""/></robot>')
+    for source in (f, str(f)):
+        with pytest.raises(ValueError, match="arm.urdf.xacro: a xacro macro file, not URDF: "
+                                             "expand it first, e.g. 'xacro my_robot.urdf.xacro"):
+            robocal.load_robot(source)

@@ -53,6 +53,8 @@ ANGLE_COLUMNS = ("measurement_rx", "measurement_ry", "measurement_rz")
 STD_POSITION_COLUMNS = ("measurement_std_x", "measurement_std_y", "measurement_std_z")
 STD_ANGLE_COLUMNS = ("measurement_std_rx", "measurement_std_ry", "measurement_std_rz")
 TEMPERATURE_COLUMN = "measurement_temperature"
+#: Series whose published file ends with a line break (series A's does not).
+ENDS_WITH_NEWLINE = frozenset("BCD")
 TIME_COLUMN = "Timestamp"
 
 
@@ -190,7 +192,8 @@ def read_semicolon_csv(file) -> tuple[tuple, np.ndarray]:
     last row with fewer cells, an empty last cell, a fragment that is not a
     number (``-``, ``12,``). A cut at the end of a line, or inside the last
     number so that digits remain (``12,34`` for ``12,345``), leaves a valid
-    file: :func:`load_ipa` compares the row count with the published files.
+    file: :func:`load_ipa` compares the row count with the published files and, for
+    series B-D, refuses a last line without its line break.
     """
     file = Path(file)
     lines = lines_of(read_text(file, "data file"))
@@ -278,7 +281,8 @@ def load_ipa(path=None, series: str = "C") -> IPAData:
     FileFormatError
         (a ``ValueError``) a malformed or non-finite row, a duplicated or
         missing column, text that is not UTF-8 (names the file, the line and
-        the column; see :func:`read_semicolon_csv`).
+        the column; see :func:`read_semicolon_csv`); for series B-D, a last
+        line without a line break (a copy cut inside its last number).
 
     Warns
     -----
@@ -295,6 +299,14 @@ def load_ipa(path=None, series: str = "C") -> IPAData:
     """
     file = series_file(path, series)
     header, values = read_semicolon_csv(file)
+    if str(series).upper() in ENDS_WITH_NEWLINE:
+        with open(file, "rb") as f:
+            f.seek(-1, os.SEEK_END)
+            if f.read(1) != b"\n":
+                raise FileFormatError(file, "the last line has no line break, as the published "
+                                            f"series {str(series).upper()} has: cut short (inside "
+                                            "its last number?); get the data again",
+                                      line=len(values) + 1)
     published = SERIES_ROWS[str(series).upper()]
     if len(values) != published:
         warnings.warn(f"{file}: {len(values)} data rows, but the published series "

@@ -149,6 +149,32 @@ def check_rigid(T, name: str, tol: float = 1e-6) -> np.ndarray:
     return _check_rigid(T, name, tol)
 
 
+#: A robot longer than this (mm: the |a|, |d| and frame offsets summed) has its lengths in the
+#: wrong unit; so has one shorter than ``MIN_REACH_MM`` or whose joints all move less than
+#: ``MIN_SPAN`` (rad) or one joint more than ``MAX_SPAN`` (rad, four turns).
+MAX_REACH_MM, MIN_REACH_MM = 20_000.0, 10.0
+MIN_SPAN, MAX_SPAN = math.radians(15.0), 8 * math.pi
+
+
+def check_plausible(robot: SerialRobot, label: str) -> SerialRobot:
+    """``robot`` (mm, rad), or ``ValueError`` naming ``label`` when its lengths or limits
+    cannot be those of an arm: a file's unit mistaken (mm for m, deg for rad)."""
+    reach = float(np.abs(robot.mdh[:, [1, 3]]).sum() + np.linalg.norm(robot.base[:3, 3])
+                  + np.linalg.norm(robot.flange[:3, 3]))
+    span = robot.limits[:, 1] - robot.limits[:, 0]
+    why = (f"the arm would be {reach / 1000:.4g} m long: lengths in mm where metres are "
+           "expected?" if reach > MAX_REACH_MM else
+           f"the arm would be {reach:.3g} mm long: lengths in metres where millimetres are "
+           "expected?" if reach < MIN_REACH_MM and robot.n_joints > 1 else
+           f"joint {int(np.argmax(span)) + 1} would turn {math.degrees(span.max()):.4g} deg: "
+           "limits in degrees where radians are expected?" if span.max() > MAX_SPAN else
+           f"no joint turns more than {math.degrees(span.max()):.3g} deg: limits in radians "
+           "where degrees are expected?" if span.max() < MIN_SPAN else None)
+    if why:
+        raise ValueError(f"{label}: {why} (check the file's units)")
+    return robot
+
+
 def _number(value, where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{where}: expected a finite number, got {value!r}")
@@ -261,16 +287,23 @@ def _robot_of_doc(doc, path, label) -> SerialRobot:
         if not isinstance(doc[key], str) or doc[key] not in choices:
             raise ValueError(f"{label}: {key} = {doc[key]!r}; expected one of {sorted(choices)}")
     angle = ANGLE_UNITS[doc["angle_unit"]]
-    table, limits, signs = _joints_in(doc, label, CONVENTIONS[doc["convention"]],
-                                      doc["angle_unit"])
+    columns = CONVENTIONS[doc["convention"]]
+    table, limits, signs = _joints_in(doc, label, columns, doc["angle_unit"])
+    big = np.abs(np.array(table)[:, [columns.index("alpha"), columns.index("theta")]]) * angle
+    if big.max() > 2 * math.pi + 1e-9:
+        i = int(np.argmax(big.max(axis=1)))
+        raise ValueError(f"{label}: joints[{i}] (joint {i + 1}): an angle beyond one turn "
+                         f"({big.max():.4g} rad)" + (": degrees with angle_unit = 'rad'?"
+                                                     if angle == 1.0 else ""))
     base = _frame_in(doc, "base", label, angle)
     flange = _frame_in(doc, "flange", label, angle)
     try:
-        return robot_from_table(table, doc["convention"], limits, signs, base, flange,
-                                doc.get("name", path.stem), doc["length_unit"],
-                                doc["angle_unit"])
+        robot = robot_from_table(table, doc["convention"], limits, signs, base, flange,
+                                 doc.get("name", path.stem), doc["length_unit"],
+                                 doc["angle_unit"])
     except ValueError as e:
         raise ValueError(f"{label}: {e}") from None
+    return check_plausible(robot, label)
 
 
 def load_robot(spec) -> SerialRobot:
@@ -297,7 +330,7 @@ def load_robot(spec) -> SerialRobot:
     if isinstance(spec, str) and spec in BUILT_IN:
         return BUILT_IN[spec]()
     path = Path(spec)
-    if path.suffix.lower() == ".urdf":
+    if path.suffix.lower() in (".urdf", ".xacro"):
         from .urdf import from_urdf
         return from_urdf(path)
     if path.suffix.lower() == ".toml":

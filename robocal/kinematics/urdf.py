@@ -242,6 +242,16 @@ def _chain(root, label, tip):
     roots = sorted(set(children) - set(parents))
     if len(roots) != 1:
         raise ValueError(f"{label}: expected one root link, found {roots or 'none (a loop)'}")
+    reached, stack = set(), [roots[0]]
+    while stack:
+        for j in children.get(stack.pop(), []):
+            if j.find("child").get("link") not in reached:
+                reached.add(j.find("child").get("link"))
+                stack.append(j.find("child").get("link"))
+    loose = [j.get("name") for j in joints if j.find("child").get("link") not in reached]
+    if loose:
+        raise ValueError(f"{label}: joints {loose} are not connected to the root link "
+                         f"{roots[0]!r} (a loop detached from the tree?)")
     if tip is None:
         link, order = roots[0], []
         while link in children:
@@ -448,6 +458,10 @@ def _robot_of_text(text, label, tip, name) -> SerialRobot:
             line=line) from None
     if root.tag != "robot":
         raise ValueError(f"{label}: expected a <robot> root element, got <{root.tag}>")
+    if "xacro" in text and any("xacro" in e.tag for e in root.iter()):
+        raise ValueError(f"{label}: a xacro macro file, not URDF: expand it first, e.g. "
+                         "'xacro my_robot.urdf.xacro > my_robot.urdf' (the ROS xacro package; "
+                         "with its arguments, such as ur_type:=ur10), then read my_robot.urdf")
     _, joints, tip_link = _chain(root, label, tip)
     # world poses at q = 0: the link frames, the joint axes as lines (point, direction)
     pose, links, axes, limits, names = np.eye(4), [], [], [], []
@@ -485,5 +499,7 @@ def _robot_of_text(text, label, tip, name) -> SerialRobot:
     sign = np.array([1.0 if frames[i + 1][:3, 2] @ axes[i][1] > 0 else -1.0 for i in range(n)])
     flange = np.linalg.inv(frames[-1]) @ pose
     flange[3] = [0.0, 0.0, 0.0, 1.0]
-    return SerialRobot(mdh, frames[0], flange, np.array(limits), sign,
-                       name if name is not None else root.get("name", ""))
+    from .robot_file import check_plausible
+    return check_plausible(SerialRobot(mdh, frames[0], flange, np.array(limits), sign,
+                                       name if name is not None else root.get("name", "")),
+                           f"{label} (URDF: metres and radians)")

@@ -467,6 +467,8 @@ def ref_rows(kind, data):
 def check(kind, path, original: bytes, mutated: bytes, label: str, neutral: bool, ref_value):
     """One mutation: (outcome, detail)."""
     path.write_bytes(mutated)
+    if kind == "ipa" and not mutated.endswith(b"\n"):     # series B-D end with a line break
+        neutral = False
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

@@ -260,7 +260,7 @@ def test_ipa_duplicate_column_and_strict_numbers(tmp_path):
 
 
 def test_ipa_row_count_against_the_published_series(tmp_path):
-    _ipa_file(tmp_path, "\n".join([_ipa_header(), _ipa_row(0), _ipa_row(1)]).encode())
+    _ipa_file(tmp_path, "\n".join([_ipa_header(), _ipa_row(0), _ipa_row(1), ""]).encode())
     with pytest.warns(UserWarning, match="2 data rows, but the published series D has 632"):
         assert len(robocal.load_ipa(tmp_path, "D")) == 2
 

@@ -243,3 +243,52 @@ def test_the_howto_example_numbers(tmp_path, capsys):
     code, out, _ = run(capsys, "compensate", tmp_path / "my_kr6.json", ex / "kr6_targets.csv",
                        "--unit", "deg", "--out", tmp_path / "commands.csv", "-q")
     assert code == 0 and "5 commands" in out
+
+
+def _angle_deg(R1, R2):
+    from scipy.spatial.transform import Rotation
+    return np.rad2deg(Rotation.from_matrix(np.swapaxes(R1, -1, -2) @ R2).magnitude())
+
+
+def test_orientation_columns_reach_the_geometric_fit(tmp_path, capsys):
+    """6-D data on the command line: roll/pitch/yaw columns in deg, or a rotation vector in rad."""
+    from scipy.spatial.transform import Rotation
+    r = robocal.kr6r900()
+    true = r.with_errors(robocal.random_errors(r, rng=1))
+    q = robocal.sample_joints(r, 80, rng=5)
+    base = robocal.xyzrpy_to_pose([2500.0, -400.0, -700.0, 0.01, -0.02, 2.0])
+    T = base @ true.fk(q) @ robocal.xyzrpy_to_pose([10.0, -5.0, 60.0, 0.1, 0.2, 0.3])
+    m = T[:, :3, 3] + np.random.default_rng(3).normal(0.0, 0.02, (80, 3))
+    robocal.write_measurements(tmp_path / "six.csv", q, m, "deg", orientation=T[:, :3, :3])
+    back = robocal.read_measurements(tmp_path / "six.csv", "deg")
+    assert _angle_deg(back.orientation, T[:, :3, :3]).max() < 1e-9
+    assert "roll_deg,pitch_deg,yaw_deg" in (tmp_path / "six.csv").read_text()
+    rv = Rotation.from_matrix(T[:, :3, :3]).as_rotvec()
+    (tmp_path / "rv.csv").write_text("q1,q2,q3,q4,q5,q6,x,y,z,rotvec_x_rad,rotvec_y_rad,"
+                                     "rotvec_z_rad\n" + "".join(",".join(map(repr, row)) + "\n"
+                                     for row in np.hstack([q, m, rv]).tolist()))
+    assert _angle_deg(robocal.read_measurements(tmp_path / "rv.csv", "rad").orientation,
+                      T[:, :3, :3]).max() < 1e-9
+    for name, unit in (("six.csv", "deg"), ("rv.csv", "rad")):
+        code, out, _ = run(capsys, "calibrate", tmp_path / name, "--robot", "kr6r900", "--unit",
+                           unit, "--frames", "estimate", "--method", "geometric",
+                           "--out", tmp_path / f"g_{name}", "-q")
+        assert code == 0 and stats_line(out, "calibrated, training")[1] < 0.1
+        res = robocal.load_result(tmp_path / f"g_{name}.json")
+        assert _angle_deg(res.robot.fk(q)[:, :3, :3], T[:, :3, :3]).max() < 0.01     # deg
+    code, out, _ = run(capsys, "calibrate", tmp_path / "six.csv", "--robot", "kr6r900", "--unit",
+                       "deg", "--frames", "estimate", "--out", tmp_path / "lm", "-q")
+    assert code == 0 and "--method lm fits positions only (--method geometric uses both)" in out
+
+
+@pytest.mark.parametrize("header, message", [
+    ("q1,x,y,z,roll,pitch,yaw", "orientation columns .*the form and the unit in the names"),
+    ("q1,x,y,z,roll_deg,pitch_deg,yaw_rad", "orientation columns"),
+    ("q1,x,y,z,roll_deg,pitch_deg", "orientation columns"),
+    ("q1,x,y,z,roll_deg,pitch_deg,yaw_deg,rotvec_x_deg", "orientation columns"),
+])
+def test_orientation_columns_must_state_form_and_unit(tmp_path, header, message):
+    f = tmp_path / "o.csv"
+    f.write_text(header + "\n" + ",".join(["0.5"] * len(header.split(","))) + "\n")
+    with pytest.raises(robocal.FileFormatError, match="o.csv, line 1: " + message):
+        robocal.read_measurements(f, "rad")

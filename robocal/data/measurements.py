@@ -1,7 +1,12 @@
 """Measurement files: joints and laser-tracker positions as CSV (read, write, check).
 
 Units: joints in the unit the file declares (rad or deg, converted to rad),
-positions in millimetres.
+positions in millimetres. A file may also carry the measured orientation of
+the probe frame in the measuring frame, as three columns whose names state
+the form and the unit: ``roll_deg,pitch_deg,yaw_deg`` (or ``_rad``; fixed
+axes, ``R = Rz(yaw) Ry(pitch) Rx(roll)`` as in URDF) or
+``rotvec_x_deg,rotvec_y_deg,rotvec_z_deg`` (or ``_rad``; a rotation vector,
+axis times angle). The format in full: :mod:`robocal.calibration.persistence`.
 """
 from __future__ import annotations
 
@@ -19,13 +24,18 @@ from ..kinematics.serial import as_real_array
 UNITS = ("rad", "deg")
 
 
+ORIENTATION = {"rpy": ("roll", "pitch", "yaw"), "rotvec": ("rotvec_x", "rotvec_y", "rotvec_z")}
+
+
 @dataclass(frozen=True, eq=False)
 class Measurements:
-    """Measured poses of a robot: q (N, n) rad, measured_position (N, 3) mm, and the file read."""
+    """Measured poses of a robot: q (N, n) rad, measured_position (N, 3) mm, the file read,
+    and the measured orientations (N, 3, 3) when the file has orientation columns."""
 
     q: np.ndarray
     measured_position: np.ndarray
     path: Path | None = None
+    orientation: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.q)
@@ -66,7 +76,28 @@ def _joint_columns(header, file, lineno) -> list:
                 "no joint columns q1..qn" if not numbers else f"no column(s) {missing}")
         raise FileFormatError(file, f"{what}; the header must name joint columns q1..qn "
                                     f"and x, y, z (mm); got {header}", line=lineno)
-    return [seen[f"q{i}"] for i in range(1, n + 1)] + [seen[c] for c in ("x", "y", "z")]
+    return [seen[f"q{i}"] for i in range(1, n + 1)] + [seen[c] for c in ("x", "y", "z")] \
+        + _orientation_columns(seen, file, lineno)
+
+
+def _orientation_columns(seen, file, lineno) -> list:
+    """Indices of the orientation columns (``roll_deg`` ... see the module docstring), or []."""
+    named = {}
+    for name in seen:
+        m = re.fullmatch(r"(roll|pitch|yaw|rotvec_[xyz]|r[xyz])(?:_(rad|deg))?", name)
+        if m:
+            named[m.group(1)] = m.group(2)
+    if not named:
+        return []
+    form = next((f for f, cols in ORIENTATION.items() if set(cols) == set(named)), None)
+    units = set(named.values())
+    if form is None or None in units or len(units) > 1:
+        raise FileFormatError(file, f"orientation columns {sorted(named)}: expected roll_deg, "
+                                    "pitch_deg, yaw_deg or rotvec_x_deg, rotvec_y_deg, "
+                                    "rotvec_z_deg (or all three with _rad): the form and the "
+                                    "unit in the names", line=lineno)
+    unit = units.pop()
+    return [seen[f"{c}_{unit}"] for c in ORIENTATION[form]] + [(form, unit)]
 
 
 def _declared_unit(comments, unit, file):
@@ -164,6 +195,7 @@ def read_measurements(path, unit) -> Measurements:
         cells = _cells(line, lineno, file)
         if header is None:
             header, cols = cells, _joint_columns(cells, file, lineno)
+            form = cols.pop() if isinstance(cols[-1], tuple) else None
             continue
         if len(cells) != len(header):
             raise FileFormatError(file, f"expected {len(header)} comma-separated cells, found "
@@ -194,11 +226,19 @@ def read_measurements(path, unit) -> Measurements:
                                     "the first line too)", line=len(lines))
     _declared_unit(comments, unit, file)
     values = np.array(rows)
-    q = values[:, :-3] if unit == "rad" else np.deg2rad(values[:, :-3])
-    return Measurements(q, values[:, -3:], file)
+    k = len(cols) - (3 if form else 0)
+    q = values[:, :k - 3] if unit == "rad" else np.deg2rad(values[:, :k - 3])
+    return Measurements(q, values[:, k - 3:k], file, None if form is None else
+                        _rotations(values[:, k:], *form))
 
 
-def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
+def _rotations(values, form, unit):
+    from scipy.spatial.transform import Rotation
+    a = values if unit == "rad" else np.deg2rad(values)
+    return (Rotation.from_euler("xyz", a) if form == "rpy" else Rotation.from_rotvec(a)).as_matrix()
+
+
+def write_measurements(path, q, measured, unit, overwrite=False, orientation=None) -> Path:
     """Write poses as a measurement CSV (format in the module docstring), atomically.
 
     Parameters
@@ -210,6 +250,8 @@ def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
         Unit the joint columns are written in (q itself is always rad).
     overwrite : bool
         Replace an existing file (default: refuse with ``FileExistsError``).
+    orientation : (N, 3, 3) array, optional
+        Measured orientations, written as ``roll_deg, pitch_deg, yaw_deg``.
 
     Examples
     --------
@@ -232,11 +274,22 @@ def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
         bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
         if bad.size:
             raise ValueError(f"{name}: NaN/inf in rows {bad[:10].tolist()}")
-    joints = q if unit == "rad" else np.rad2deg(q)
+    joints = [q if unit == "rad" else np.rad2deg(q), measured]
+    names = [f"q{i + 1}" for i in range(q.shape[1])] + ["x", "y", "z"]
+    if orientation is not None:
+        from ..kinematics.rotations import rotation_to_rpy
+        R = as_real_array(orientation, "orientation", "rotations (N, 3, 3)")
+        if R.shape != (len(q), 3, 3) or not np.isfinite(R).all():
+            raise ValueError(f"orientation: expected finite rotations of shape ({len(q)}, 3, 3), "
+                             f"got shape {R.shape}")
+        joints.append(np.rad2deg(rotation_to_rpy(R)))
+        names += ["roll_deg", "pitch_deg", "yaw_deg"]
     buf = _io.StringIO()
-    buf.write(f"# robocal measurements: joints in {unit}, positions in mm\n")
-    buf.write(",".join([f"q{i + 1}" for i in range(q.shape[1])] + ["x", "y", "z"]) + "\n")
-    for row in np.hstack([joints, measured]):
+    buf.write(f"# robocal measurements: joints in {unit}, positions in mm"
+              + (", orientation roll, pitch, yaw in deg (R = Rz Ry Rx)\n" if orientation is not
+                 None else "\n"))
+    buf.write(",".join(names) + "\n")
+    for row in np.hstack(joints):
         buf.write(",".join(repr(float(v)) for v in row) + "\n")
     buf.write(f"# end: {len(q)} rows\n")
     return atomic_write(path, buf.getvalue(), overwrite)

@@ -297,7 +297,7 @@ def test_detached_loops_mismatched_units_and_xacro_are_refused(tmp_path):
                                          "link 'a'"):
         from_urdf(f'<robot name="x">{links}{chain}{_revolute("l1", "d", "e")}'
                   f'{_revolute("l2", "e", "d")}</robot>')
-    with pytest.raises(ValueError, match="the arm would be 800 m long: lengths in mm where metres"):
+    with pytest.raises(ValueError, match="the flange would reach 800 m from the base: lengths in mm where metres"):
         from_urdf(f'<robot name="x">{links}{chain.replace("0 0 0.4", "0 0 400")}</robot>')
     with pytest.raises(ValueError, match="joint 1 would turn 340 rad|would turn 1.948e\\+04 deg"):
         from_urdf(f'<robot name="x">{links}{chain.replace("-3", "-170").replace(chr(34) + "3", chr(34) + "170")}</robot>')

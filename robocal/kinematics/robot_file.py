@@ -149,9 +149,10 @@ def check_rigid(T, name: str, tol: float = 1e-6) -> np.ndarray:
     return _check_rigid(T, name, tol)
 
 
-#: A robot longer than this (mm: the |a|, |d| and frame offsets summed) has its lengths in the
-#: wrong unit; so has one shorter than ``MIN_REACH_MM`` or whose joints all move less than
-#: ``MIN_SPAN`` (rad) or one joint more than ``MAX_SPAN`` (rad, four turns).
+#: A robot whose flange gets further than this from its base (mm, on joints spread over the
+#: limits) has its lengths in the wrong unit; so has one that stays closer than
+#: ``MIN_REACH_MM``, or whose joints all move less than ``MIN_SPAN`` (rad) or one joint more
+#: than ``MAX_SPAN`` (rad, four turns).
 MAX_REACH_MM, MIN_REACH_MM = 20_000.0, 10.0
 MIN_SPAN, MAX_SPAN = math.radians(15.0), 8 * math.pi
 
@@ -159,12 +160,14 @@ MIN_SPAN, MAX_SPAN = math.radians(15.0), 8 * math.pi
 def check_plausible(robot: SerialRobot, label: str) -> SerialRobot:
     """``robot`` (mm, rad), or ``ValueError`` naming ``label`` when its lengths or limits
     cannot be those of an arm: a file's unit mistaken (mm for m, deg for rad)."""
-    reach = float(np.abs(robot.mdh[:, [1, 3]]).sum() + np.linalg.norm(robot.base[:3, 3])
-                  + np.linalg.norm(robot.flange[:3, 3]))
     span = robot.limits[:, 1] - robot.limits[:, 0]
-    why = (f"the arm would be {reach / 1000:.4g} m long: lengths in mm where metres are "
-           "expected?" if reach > MAX_REACH_MM else
-           f"the arm would be {reach:.3g} mm long: lengths in metres where millimetres are "
+    q = robot.limits[:, 0] + span * np.random.default_rng(0).random((32, robot.n_joints))
+    reach = float(np.linalg.norm(robot.fk(np.vstack([np.zeros(robot.n_joints), q]))[:, :3, 3]
+                                 - robot.base[:3, 3], axis=1).max())
+    why = (f"the flange would reach {reach / 1000:.4g} m from the base: lengths in mm where "
+           "metres are expected?" if reach > MAX_REACH_MM else
+           f"the flange would stay within {reach:.3g} mm of the base: lengths in metres where "
+           "millimetres are "
            "expected?" if reach < MIN_REACH_MM and robot.n_joints > 1 else
            f"joint {int(np.argmax(span)) + 1} would turn {math.degrees(span.max()):.4g} deg: "
            "limits in degrees where radians are expected?" if span.max() > MAX_SPAN else

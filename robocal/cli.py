@@ -9,6 +9,7 @@
     robocal report RESULT.json [--test MEASUREMENTS.csv --unit {rad,deg}]
     robocal compensate RESULT.json TARGETS.csv --unit {rad,deg} --out COMMANDS.csv [--force]
     robocal export RESULT.json --urdf OUT.urdf [--name NAME] [--effort E] [--velocity V]
+    robocal import-ur calibration.conf --model ur10 --out ROBOT.toml
     robocal --version
 
 ``ROBOT`` is ``kr6r900``, ``ur10``, a TOML robot file or a URDF
@@ -533,6 +534,32 @@ def cmd_export(args) -> int:
     return EXIT_OK
 
 
+def cmd_import_ur(args) -> int:
+    from .data.simulation import sample_joints
+    from .filecheck import atomic_write
+    from .kinematics.robot_file import read_robot_file
+    from .kinematics.ur import read_ur_calibration, standard_dh_fk, ur_dh, ur_robot_toml
+    source = _in_path(args.file, "FILE", "UR calibration file")
+    out = _out_path(args.out, "--out", ".toml")
+    table = read_ur_calibration(source, args.model)
+    atomic_write(out, ur_robot_toml(table, f"{args.model.upper()} with the controller's "
+                                           f"calibration from {source.name}"))
+    robot = read_robot_file(out)
+    q = sample_joints(robot, 1000, rng=0)
+    vendor = standard_dh_fk(table, q)
+    diff = float(np.abs(robot.fk(q)[:, :3, 3] - vendor[:, :3, 3]).max())
+    if diff > 1e-6:
+        out.unlink()
+        raise FitRefused(f"the robot file's FK differs from the vendor's by {diff:.3g} mm")
+    moved = np.linalg.norm(vendor[:, :3, 3] - standard_dh_fk(ur_dh(args.model), q)[:, :3, 3], axis=1)
+    print(f"{PROG} import-ur: {args.model} calibration of {shown(source)}: it moves the flange by "
+          f"{np.sqrt(np.mean(moved ** 2)):.3g} mm RMS (max {moved.max():.3g} mm) from the "
+          f"nominal {args.model} on 1000 random joints; the robot file's FK matches the "
+          f"controller's formula to {diff:.2g} mm")
+    print(f"wrote {shown(out)}")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``robocal`` command."""
@@ -615,6 +642,17 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--velocity", type=float, default=0.0, metavar="RAD_S", help="the <limit "
                    "velocity> of every joint (default 0)")
     e.set_defaults(run=cmd_export)
+    from .kinematics.ur import UR_MODELS
+    u = sub.add_parser("import-ur", help="a robot file from a UR controller's calibration",
+                       description="Turn the factory calibration a Universal Robots controller "
+                       "stores (calibration.conf: delta_theta, delta_a, delta_d, delta_alpha) "
+                       "into a robot file, for --robot (calibrate with it, or compare its "
+                       "report with the nominal model's).")
+    u.add_argument("file", metavar="FILE")
+    u.add_argument("--model", required=True, choices=sorted(UR_MODELS),
+                   help="the robot model, whose nominal table the deltas correct")
+    u.add_argument("--out", required=True, metavar="ROBOT.toml", help="never overwritten")
+    u.set_defaults(run=cmd_import_ur)
     return p
 
 

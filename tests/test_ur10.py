@@ -1,5 +1,6 @@
 """The nominal UR10: standard-DH product == modified DH, golden poses; docstring examples."""
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -83,3 +84,63 @@ def test_docstring_examples():
     from robocal.kinematics import ur
     for module in (ur, frames, io, data_ipa):
         assert doctest.testmod(module).failed == 0
+
+
+CONF = """[mounting]
+delta_theta = [ 3.1e-05, -0.0521, 0.1693, -0.1172, 2.2e-05, -4.1e-05]
+delta_a = [ 2.9e-05, 0.00051, 0.00123, 4.1e-05, 6.3e-05, 0]
+delta_d = [ 0.00019, -5.83, 7.91, -2.07, -8.2e-05, 0.00037]
+delta_alpha = [ 0.00011, 0.0021, 0.0109, 0.00052, -0.00027, 0]
+joint_checksum = [ 1, 2, 3, 4, 5, 6]
+"""
+
+
+def _vendor_fk(q, model_lengths_m, conf_text):
+    """The controller's formula, written out: prod Rz(q + dtheta) Tz(d + dd) Tx(a + da)
+    Rx(alpha + dalpha), from the file's numbers in metres; returns mm."""
+    deltas = {}
+    for line in conf_text.splitlines():
+        if line.startswith("delta_"):
+            key, values = line.split("=")
+            deltas[key.strip()] = [float(v) for v in values.strip(" []").split(",")]
+    d1, a2, a3, d4, d5, d6 = model_lengths_m
+    d = np.array([d1, 0, 0, d4, d5, d6]) + deltas["delta_d"]
+    a = np.array([0, a2, a3, 0, 0, 0]) + deltas["delta_a"]
+    alpha = np.array([np.pi / 2, 0, 0, np.pi / 2, -np.pi / 2, 0]) + deltas["delta_alpha"]
+    T = np.eye(4)
+    for i in range(6):
+        t = q[i] + deltas["delta_theta"][i]
+        ct, st, ca, sa = np.cos(t), np.sin(t), np.cos(alpha[i]), np.sin(alpha[i])
+        T = T @ np.array([[ct, -st * ca, st * sa, a[i] * ct], [st, ct * ca, -ct * sa, a[i] * st],
+                          [0, sa, ca, d[i]], [0, 0, 0, 1]])
+    return T[:3, 3] * 1000.0
+
+
+def test_import_ur_matches_the_controllers_formula(tmp_path, capsys):
+    from robocal.cli import main
+    (tmp_path / "calibration.conf").write_text(CONF)
+    code = main(["import-ur", str(tmp_path / "calibration.conf"), "--model", "ur10", "--out",
+                 str(tmp_path / "ur10_vendor")])
+    out = capsys.readouterr().out
+    assert code == 0 and "wrote" in out
+    robot = robocal.load_robot(tmp_path / "ur10_vendor.toml")
+    q = robocal.sample_joints(robot, 50, rng=3)
+    lengths = (0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922)     # UR10, metres
+    want = np.array([_vendor_fk(row, lengths, CONF) for row in q])
+    np.testing.assert_allclose(robot.fk(q)[:, :3, 3], want, rtol=0, atol=1e-8)
+    # the calibration moves the flange by millimetres, not metres (the d offsets cancel)
+    moved = np.linalg.norm(want - robocal.ur10().fk(q)[:, :3, 3], axis=1)
+    assert 0.5 < moved.max() < 500
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace("delta_a = ", "delta_b = "), "field delta_a.*no 'delta_a = \\[...\\]' line"),
+    (lambda t: t.replace("0.00051, ", ""), "expected six finite numbers"),
+    (lambda t: t.replace("0.00051", "nan"), "expected six finite numbers"),
+])
+def test_import_ur_refuses_a_damaged_file(tmp_path, edit, message):
+    from robocal.kinematics.ur import read_ur_calibration
+    f = tmp_path / "calibration.conf"
+    f.write_text(edit(CONF))
+    with pytest.raises(robocal.FileFormatError, match="calibration.conf.*" + message):
+        read_ur_calibration(f, "ur10")

@@ -27,13 +27,30 @@ import numpy as np
 from .._validate import as_real, check_array
 from .serial import SerialRobot
 
+#: Universal Robots' published nominal standard-DH lengths (d1, a2, a3, d4, d5, d6) in mm
+#: ("DH parameters for calculations of kinematics and dynamics", Universal Robots support
+#: article); alpha is (pi/2, 0, 0, pi/2, -pi/2, 0) and theta 0 on every model.
+UR_MODELS = {"ur3": (151.9, -243.65, -213.25, 112.35, 85.35, 81.9),
+             "ur5": (89.159, -425.0, -392.25, 109.15, 94.65, 82.3),
+             "ur10": (127.3, -612.0, -572.3, 163.941, 115.7, 92.2),
+             "ur3e": (151.85, -243.55, -213.2, 131.05, 85.35, 92.1),
+             "ur5e": (162.5, -425.0, -392.2, 133.3, 99.7, 99.6),
+             "ur10e": (180.7, -612.7, -571.55, 174.15, 119.85, 116.55),
+             "ur16e": (180.7, -478.4, -360.0, 174.15, 119.85, 116.55)}
+_DELTAS = ("delta_theta", "delta_a", "delta_d", "delta_alpha")
+
+
+def ur_dh(model: str) -> np.ndarray:
+    """The nominal standard-DH table (theta rad, d mm, a mm, alpha rad) of a UR ``model``."""
+    if model not in UR_MODELS:
+        raise ValueError(f"model: expected one of {sorted(UR_MODELS)}, got {model!r}")
+    d1, a2, a3, d4, d5, d6 = UR_MODELS[model]
+    return np.array([[0, d1, 0, np.pi / 2], [0, 0, a2, 0], [0, 0, a3, 0],
+                     [0, d4, 0, np.pi / 2], [0, d5, 0, -np.pi / 2], [0, d6, 0, 0]], float)
+
+
 #: Universal Robots' standard DH table of the UR10: rows (theta_offset rad, d mm, a mm, alpha rad)
-UR10_DH = np.array([[0.0, 127.3, 0.0, np.pi / 2],
-                    [0.0, 0.0, -612.0, 0.0],
-                    [0.0, 0.0, -572.3, 0.0],
-                    [0.0, 163.941, 0.0, np.pi / 2],
-                    [0.0, 115.7, 0.0, -np.pi / 2],
-                    [0.0, 92.2, 0.0, 0.0]])
+UR10_DH = ur_dh("ur10")
 UR10_DH.setflags(write=False)
 UR10_LIMITS = np.tile([-2 * np.pi, 2 * np.pi], (6, 1))  # rad, every joint +-360 deg
 UR10_LIMITS.setflags(write=False)
@@ -117,6 +134,54 @@ def standard_to_mdh(dh) -> tuple[np.ndarray, np.ndarray]:
                        [0.0, np.sin(alpha), np.cos(alpha), 0.0],
                        [0.0, 0.0, 0.0, 1.0]])
     return mdh, flange
+
+
+def read_ur_calibration(path, model: str) -> np.ndarray:
+    """The calibrated standard-DH table of a UR controller's ``calibration.conf``.
+
+    The controller stores its factory calibration as deltas on the nominal
+    table, in metres and radians (``[mounting]``: ``delta_theta``, ``delta_a``,
+    ``delta_d``, ``delta_alpha``, six numbers each); its kinematics is
+    ``prod_i Rz(q_i + theta_i + dtheta_i) Tz(d_i + dd_i) Tx(a_i + da_i) Rx(alpha_i + dalpha_i)``.
+    Returns that table, rows (theta rad, d mm, a mm, alpha rad), for
+    :func:`standard_dh_fk` or :func:`robocal.kinematics.robot_from_table`.
+    """
+    import re
+
+    from ..filecheck import FileFormatError, read_text
+    table = ur_dh(model)
+    text = read_text(path, "UR calibration file")
+    for col, key in zip((0, 2, 1, 3), _DELTAS):
+        m = re.search(rf"^\s*{key}\s*=\s*\[([^\]]*)\]", text, re.M)
+        if m is None:
+            raise FileFormatError(path, f"no '{key} = [...]' line (a UR controller's "
+                                        "calibration.conf has delta_theta, delta_a, delta_d "
+                                        "and delta_alpha)", field=key)
+        try:
+            v = np.array([float(x) for x in m.group(1).split(",")])
+        except ValueError:
+            v = np.array([])
+        if v.shape != (6,) or not np.isfinite(v).all():
+            raise FileFormatError(path, f"expected six finite numbers, got [{m.group(1).strip()}]",
+                                  field=key, line=text.count("\n", 0, m.start()) + 1)
+        table[:, col] += v * (1000.0 if col in (1, 2) else 1.0)
+    return table
+
+
+def ur_robot_toml(table, name: str) -> str:
+    """A robot file (:mod:`robocal.kinematics.robot_file`) holding a UR standard-DH table."""
+    rows = "".join(f"  {{theta = {t!r}, d = {d!r}, a = {a!r}, alpha = {al!r}, "
+                   f"limits = [{-2 * np.pi!r}, {2 * np.pi!r}]}},\n"
+                   for t, d, a, al in np.asarray(table, float).tolist())
+    return (f"# {name}\n# UR's DH base frame (ROS base_link turned by pi about z) to DH frame 6 "
+            f"(the tool flange)\nname = {_toml_string(name)}\nconvention = \"standard\"\n"
+            f"length_unit = \"mm\"\nangle_unit = \"rad\"\njoints = [\n{rows}]\n")
+
+
+def _toml_string(text: str) -> str:
+    """``text`` as a TOML basic string (JSON's escapes are TOML's)."""
+    import json
+    return json.dumps(str(text))
 
 
 def ur10() -> SerialRobot:

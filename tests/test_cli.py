@@ -168,6 +168,18 @@ def test_report_with_a_test_file(files, estimated, capsys):
     np.testing.assert_allclose(stats_line(out, "calibrated, test")[1], want["rms"], rtol=1e-3)
     assert stats_line(out, "calibrated, holdout")[0] == 20      # stored with the result
     assert "dtheta2" in out
+    want = distance_stats(res.nominal.fk(m.q)[:, :3, 3], m.measured_position)
+    np.testing.assert_allclose(stats_line(out, "nominal, test")[1], want["rms"], rtol=1e-3)
+    assert stats_line(out, "nominal, test")[1] > 5 * stats_line(out, "calibrated, test")[1]
+    assert "80 of 100 rows of --test" in out and "are training rows" in out
+    # the same poses measured from another tracker position
+    moved = robocal.xyzrpy_to_pose([1000.0, 200.0, 0.0, 0.0, 0.0, 0.5])
+    x = m.measured_position @ moved[:3, :3].T + moved[:3, 3]
+    robocal.write_measurements(files / "moved.csv", m.q[:30], x[:30], unit="deg")
+    code, out, _ = run(capsys, "report", estimated, "--test", files / "moved.csv", "--unit", "deg")
+    assert code == 0 and "rows of --test" not in out
+    assert re.search(r"lies \S+ mm RMS from the calibrated model, 0\.\d+ mm once its frames are "
+                     "fitted again: another tracker set-up", out)
     code, _, err = run(capsys, "report", estimated, "--test", files / "tracker.csv")
     assert code == 2 and "--unit: required with --test" in err
 

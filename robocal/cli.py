@@ -6,7 +6,7 @@
                       [--method lm] [--frames {given,estimate}] [--holdout 0.2] [--seed 0]
                       [--fix NAME,...] [--max-rms MM] [--sigma-position MM]
                       [--sigma-orientation DEG] [--force] [-q]
-    robocal report RESULT.json [--test MEASUREMENTS.csv --unit {rad,deg}]
+    robocal report RESULT.json [--test MEASUREMENTS.csv --unit {rad,deg} [--plot FIGURE.png]]
     robocal compensate RESULT.json TARGETS.csv --unit {rad,deg} --out COMMANDS.csv [--force]
     robocal export RESULT.json --urdf OUT.urdf [--name NAME] [--effort E] [--velocity V]
     robocal import-ur calibration.conf --model ur10 --out ROBOT.toml
@@ -437,6 +437,24 @@ def _training_rows(stored, test) -> int:
     return sum(tuple(np.round(r, 9)) in seen for r in np.hstack([test.q, test.measured_position]))
 
 
+def iso9283(q, measured, predicted, tol=1e-4) -> dict | None:
+    """ISO 9283-style position accuracy and repeatability (mm) over the poses measured more
+    than once (rows whose joints agree within ``tol`` rad): per pose, AP = distance from the
+    model's position to the barycentre of the measurements, RP = mean + 3 sigma of their
+    distances to it; None without such poses."""
+    keys = np.round(np.asarray(q) / tol).astype(np.int64)
+    _, group, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    ap, rp = [], []
+    for g in np.flatnonzero(counts > 1):
+        rows = np.flatnonzero(group.ravel() == g)
+        centre = measured[rows].mean(axis=0)
+        ap.append(np.linalg.norm(centre - predicted[rows[0]]))
+        dist = np.linalg.norm(measured[rows] - centre, axis=1)
+        rp.append(dist.mean() + 3 * dist.std(ddof=1))
+    return None if not ap else {"poses": len(ap), "repeats": int(counts[counts > 1].max()),
+                                "AP_max": float(max(ap)), "RP_max": float(max(rp))}
+
+
 def cmd_report(args) -> int:
     from .guards import MAX_RMS_MM, frames_only_rms
     if args.test is not None:
@@ -444,8 +462,12 @@ def cmd_report(args) -> int:
         if args.unit is None:
             raise UsageError("--unit: required with --test (the joint unit of the file, rad "
                              "or deg; never guessed)")
+    if args.plot is not None:
+        plot = _out_path(args.plot, "--plot", "")
+        if args.test is None or plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+            raise UsageError("--plot: expected a .png, .pdf or .svg file name, with --test")
     result, stored = _load(args.result)
-    stats, warns = dict(stored["stats"]), list(stored["warnings"])
+    stats, warns, notes = dict(stored["stats"]), list(stored["warnings"]), []
     if args.test is not None:
         test = _read(test_path, args.unit, result.robot, "--test")
         x = test.measured_position
@@ -460,9 +482,21 @@ def cmd_report(args) -> int:
                          f"RMS from the calibrated model, {frames_only_rms(result.robot, test.q, x):.3g}"
                          " mm once its frames are fitted again: another tracker set-up, another "
                          "robot or another --unit?")
+        iso = {k: iso9283(test.q, x, f(test.q)) for k, f in
+               (("nominal", lambda q: result.nominal.fk(q)[:, :3, 3]), ("calibrated", result.predict))}
+        if iso["nominal"]:
+            notes.append(f"ISO 9283-style, over {iso['nominal']['poses']} poses of --test measured "
+                         f"up to {iso['nominal']['repeats']} times: accuracy AP max "
+                         f"{iso['nominal']['AP_max']:.3g} mm nominal, {iso['calibrated']['AP_max']:.3g}"
+                         f" mm calibrated; repeatability RP max {iso['nominal']['RP_max']:.3g} mm")
+        if args.plot is not None:
+            from .plot import error_figure
+            error_figure(plot, x, result.nominal.fk(test.q)[:, :3, 3], result.predict(test.q),
+                         result.nominal.base[:3, 3], f"{shown(args.result)} on {shown(args.test)}")
+            print(f"wrote {shown(plot)}")
     title = (f"{PROG} report: {args.result}: {stored['type'] or type(result).__name__}, "
              f"method {getattr(result, 'method', '?')}, robot {stored['robot']}")
-    print("\n".join(_report_lines(title, stats, stored["parameters"], warns)))
+    print("\n".join(_report_lines(title, stats, stored["parameters"], warns) + notes))
     return EXIT_OK
 
 
@@ -612,6 +646,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("result", metavar="RESULT.json")
     r.add_argument("--test", metavar="MEASUREMENTS.csv", help="measurements to test on")
     r.add_argument("--unit", choices=("rad", "deg"), help="joint unit of the --test file")
+    r.add_argument("--plot", metavar="FIGURE.png", help="with --test: write a figure of the "
+                   "errors before and after (distribution, per axis, against reach)")
     r.set_defaults(run=cmd_report)
     k = sub.add_parser("compensate", help="joint commands that reach target positions",
                        description="For each row of TARGETS (q1..qn: the nominal inverse-"

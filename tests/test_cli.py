@@ -304,3 +304,21 @@ def test_orientation_columns_must_state_form_and_unit(tmp_path, header, message)
     f.write_text(header + "\n" + ",".join(["0.5"] * len(header.split(","))) + "\n")
     with pytest.raises(robocal.FileFormatError, match="o.csv, line 1: " + message):
         robocal.read_measurements(f, "rad")
+
+
+def test_report_plot_and_iso_numbers(files, estimated, capsys):
+    res = robocal.load_result(estimated)
+    m = robocal.read_measurements(files / "tracker.csv", unit="deg")
+    q = np.repeat(m.q[:4], 5, axis=0)                      # four poses, five times each
+    x = res.predict(q) + [0.05, 0.0, 0.0] + np.random.default_rng(0).normal(0, 0.01, (20, 3))
+    robocal.write_measurements(files / "repeat.csv", q, x, unit="deg")
+    code, out, _ = run(capsys, "report", estimated, "--test", files / "repeat.csv", "--unit",
+                       "deg", "--plot", files / "errors.png")
+    assert code == 0 and (files / "errors.png").stat().st_size > 10_000
+    line = next(s for s in out.splitlines() if s.startswith("ISO 9283-style"))
+    assert "over 4 poses of --test measured up to 5 times" in line
+    ap = float(re.search(r"(\S+) mm calibrated", line).group(1))
+    rp = float(re.search(r"RP max (\S+) mm", line).group(1))
+    assert 0.04 < ap < 0.07 and 0.02 < rp < 0.08           # the offset, and 3 sigma of noise
+    code, _, err = run(capsys, "report", estimated, "--plot", files / "e2.png")
+    assert code == 2 and "--plot: expected a .png, .pdf or .svg file name, with --test" in err

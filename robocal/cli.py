@@ -8,7 +8,8 @@
                       [--sigma-orientation DEG] [--force] [-q]
     robocal report RESULT.json [--test MEASUREMENTS.csv --unit {rad,deg} [--plot FIGURE.png]]
     robocal compensate RESULT.json TARGETS.csv --unit {rad,deg} --out COMMANDS.csv [--force]
-    robocal export RESULT.json --urdf OUT.urdf [--name NAME] [--effort E] [--velocity V]
+    robocal export RESULT.json --urdf OUT.urdf [--name NAME] [--template INPUT.urdf]
+                   [--effort E] [--velocity V]
     robocal import-ur calibration.conf --model ur10 --out ROBOT.toml
     robocal --version
 
@@ -416,6 +417,7 @@ def _stored_report(summary: dict, path) -> dict:
     kind = summary.get("type")
     train = data.get("train_rows", [])
     return {"stats": stats, "measurements": data.get("measurements"), "unit": data.get("unit"),
+            "robot_file": data.get("robot"),
             "train_rows": train if isinstance(train, list) and
             all(isinstance(i, int) and not isinstance(i, bool) for i in train) else [],
             "parameters": [(q["name"], q["value"], q["std"], q["unit"]) for q in params],
@@ -549,21 +551,32 @@ def cmd_export(args) -> int:
     if source not in BUILT_IN:
         _in_path(source, "RESULT", "result or robot file")
     out = _out_path(args.urdf, "--urdf", "")
+    template = None if args.template is None else _in_path(args.template, "--template", "URDF")
     if source in BUILT_IN or Path(source).suffix.lower() in (".toml", ".urdf", ".xacro"):
-        robot = load_robot(source)
-        what = robot
+        robot = what = load_robot(source)
+        from_file = source
     else:
-        what, _ = _load(source)
+        what, stored = _load(source)
         robot = what if isinstance(what, SerialRobot) else getattr(what, "robot", None)
-    text = to_urdf(what, name=args.name, effort=args.effort, velocity=args.velocity)
+        from_file = stored["robot_file"]
+    if template is None and isinstance(from_file, str) and from_file.lower().endswith(".urdf") \
+            and Path(from_file).is_file():
+        template = Path(from_file)            # keep the input's names, meshes and limits
+    text = to_urdf(what, name=args.name, effort=args.effort, velocity=args.velocity,
+                   template=template)
     q = sample_joints(robot, 1000, rng=0)
     back = from_urdf(text).fk(q)
     fk = robot.fk(q)
     diff = float(np.abs(back[:, :3, 3] - fk[:, :3, 3]).max())
     rot = float(np.abs(back[:, :3, :3] - fk[:, :3, :3]).max())
+    if not (diff < 1e-6 and rot < 1e-9):
+        raise FitRefused(f"the URDF read back misses the robot by {diff:.3g} mm (rotation "
+                         f"{rot:.3g}): nothing written")
     atomic_write(out, text)
     print(f"{PROG} export: {shown(robot.name or source)}, {robot.n_joints} revolute joints; read "
           f"back, the URDF's FK matches to {diff:.2g} mm (rotation {rot:.2g}) on 1000 random joints")
+    if template is not None:
+        print(f"(joint and link names, meshes and limits as in {shown(template)})")
     print(f"wrote {shown(out)}")
     return EXIT_OK
 
@@ -673,10 +686,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("result", metavar="RESULT")
     e.add_argument("--urdf", required=True, metavar="OUT.urdf", help="never overwritten")
     e.add_argument("--name", help="the URDF robot name (default: the robot's name)")
-    e.add_argument("--effort", type=float, default=0.0, metavar="NM", help="the <limit effort> "
-                   "of every joint (default 0: robocal does not know it)")
-    e.add_argument("--velocity", type=float, default=0.0, metavar="RAD_S", help="the <limit "
-                   "velocity> of every joint (default 0)")
+    e.add_argument("--template", metavar="INPUT.urdf", help="write into this URDF of the same "
+                   "chain, keeping its names, meshes and limits (default: the result's --robot "
+                   "when it is a URDF)")
+    e.add_argument("--effort", type=float, metavar="NM", help="the <limit effort> of every "
+                   "joint (default the template's, else 0: robocal does not know it)")
+    e.add_argument("--velocity", type=float, metavar="RAD_S", help="the <limit velocity> of "
+                   "every joint (default the template's, else 0)")
     e.set_defaults(run=cmd_export)
     from .kinematics.ur import UR_MODELS
     u = sub.add_parser("import-ur", help="a robot file from a UR controller's calibration",

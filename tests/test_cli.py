@@ -201,6 +201,21 @@ def test_compensate(files, estimated, capsys):
     assert code == 2 and "exists" in err
 
 
+def test_export_keeps_the_input_urdf(files, capsys):
+    urdf = ROOT / "examples" / "kr6r900sixx.urdf"
+    code, _, _ = run(capsys, "calibrate", files / "flange.csv", "--robot", urdf, "--unit", "rad",
+                     "--out", files / "from_urdf", "-q")
+    assert code == 0
+    code, out, _ = run(capsys, "export", files / "from_urdf.json", "--urdf", files / "named.urdf",
+                       "--effort", "12")
+    assert code == 0 and f"names, meshes and limits as in {urdf}" in out
+    text = (files / "named.urdf").read_text()
+    assert 'name="joint_a1"' in text and 'name="joint_1"' not in text and 'effort="12.0"' in text
+    res = robocal.load_result(files / "from_urdf.json")
+    q = robocal.sample_joints(res.robot, 100, rng=1)
+    assert np.abs(robocal.from_urdf(files / "named.urdf").fk(q) - res.robot.fk(q)).max() < 1e-6
+
+
 def test_export(files, estimated, capsys):
     code, out, _ = run(capsys, "export", estimated, "--urdf", files / "cal.urdf",
                        "--name", "kr6_cal")

@@ -308,3 +308,31 @@ def test_detached_loops_mismatched_units_and_xacro_are_refused(tmp_path):
         with pytest.raises(ValueError, match="arm.urdf.xacro: a xacro macro file, not URDF: "
                                              "expand it first, e.g. 'xacro my_robot.urdf.xacro"):
             robocal.load_robot(source)
+
+
+def test_export_into_the_input_urdf_keeps_names_meshes_and_limits(tmp_path):
+    """A calibrated robot written into the URDF it came from: the same joint and link names,
+    meshes riding on the same links, effort and velocity kept, and the calibrated FK."""
+    import xml.etree.ElementTree as ET
+    src = (EXAMPLES / "kr6r900sixx.urdf").read_text()
+    mesh = '<visual><geometry><mesh filename="package://kr6/meshes/link_3.stl"/></geometry></visual>'
+    src = src.replace('<link name="link_3"/>', f'<link name="link_3">{mesh}</link>')
+    src = src.replace('effort="0" velocity="0"', 'effort="30" velocity="6.5"', 1)
+    nominal = from_urdf(src)
+    calibrated = nominal.with_errors(robocal.random_errors(nominal, rng=4))
+    calibrated = robocal.SerialRobot(calibrated.mdh, robocal.xyzrpy_to_pose(
+        [1200.0, -300.0, 50.0, 0.02, 0.01, 1.5]) @ calibrated.base, calibrated.flange @
+        robocal.xyzrpy_to_pose([5.0, 1.0, 90.0, 0, 0, 0]), calibrated.limits,
+        calibrated.joint_sign, calibrated.name)
+    out = to_urdf(calibrated, template=src, velocity=2.0)
+    q = robocal.sample_joints(nominal, 200, rng=1)
+    assert_fk_close(from_urdf(out).fk(q), calibrated.fk(q), reach(calibrated, q))
+    a, b = ET.fromstring(src), ET.fromstring(out)
+    assert [j.get("name") for j in a.iter("joint")] == [j.get("name") for j in b.iter("joint")]
+    assert [k.get("name") for k in a.iter("link")] == [k.get("name") for k in b.iter("link")]
+    assert b.find("link[@name='link_3']/visual/geometry/mesh").get("filename").endswith("link_3.stl")
+    lim = b.find("joint[@name='joint_a1']/limit")
+    assert lim.get("effort") == "30" and lim.get("velocity") == "2.0"
+    assert b.find("joint[@name='joint_a1']/axis").get("xyz") == "0 0 -1"
+    with pytest.raises(ValueError, match="not the same chain"):
+        to_urdf(robocal.ur10(), template=src)

@@ -119,7 +119,8 @@ def _xml_name(name: str) -> str:
             .replace(">", "&gt;"))
 
 
-def to_urdf(robot_or_result, name: str | None = None, effort=0.0, velocity=0.0) -> str:
+def to_urdf(robot_or_result, name: str | None = None, effort=None, velocity=None,
+            template=None) -> str:
     """The URDF text of a robot or of a calibrated result (metres, radians).
 
     The chain is ``base_link`` --fixed (the robot's base frame)--> ``link_0``
@@ -139,9 +140,13 @@ def to_urdf(robot_or_result, name: str | None = None, effort=0.0, velocity=0.0) 
         (``nn``, ``hybrid``) and joint maps have no URDF form (``ValueError``).
     name : str, optional
         ``<robot name>``; default the robot's name (or ``"robot"``).
-    effort, velocity : float or (n,) array
-        The ``<limit>`` attributes URDF requires (N m, rad/s). robocal does
-        not know them; the default 0 is a placeholder to replace.
+    effort, velocity : float or (n,) array, optional
+        The ``<limit>`` attributes URDF requires (N m, rad/s): default the
+        template's, else 0 (robocal does not know them: a placeholder).
+    template : str or Path, optional
+        The URDF the robot was read from: then the output is that file with
+        its chain's joint origins and limits calibrated, and its joint and
+        link names, meshes, side branches and other elements kept.
 
     Returns
     -------
@@ -158,8 +163,11 @@ def to_urdf(robot_or_result, name: str | None = None, effort=0.0, velocity=0.0) 
     (6, True)
     """
     robot = _robot_of(robot_or_result)
+    if template is not None:
+        return _into_template(robot, template, name, effort, velocity)
     n = robot.n_joints
-    effort, velocity = _per_joint(effort, n, "effort"), _per_joint(velocity, n, "velocity")
+    effort, velocity = (_per_joint(0.0 if v is None else v, n, k)
+                        for v, k in ((effort, "effort"), (velocity, "velocity")))
     title = _xml_name(name if name is not None else (robot.name or "robot"))
     out = ['<?xml version="1.0"?>\n',
            "<!-- written by robocal: a modified-DH chain, link_i = MDH frame i; "
@@ -448,7 +456,7 @@ def from_urdf(path_or_text, tip: str | None = None, name: str | None = None) -> 
                                            else f"{label}: {msg}") from None
 
 
-def _robot_of_text(text, label, tip, name) -> SerialRobot:
+def _robot_of_text(text, label, tip, name, details=False):
     try:
         root = ET.fromstring(text)
     except ET.ParseError as e:
@@ -464,11 +472,12 @@ def _robot_of_text(text, label, tip, name) -> SerialRobot:
                          "with its arguments, such as ur_type:=ur10), then read my_robot.urdf")
     _, joints, tip_link = _chain(root, label, tip)
     # world poses at q = 0: the link frames, the joint axes as lines (point, direction)
-    pose, links, axes, limits, names = np.eye(4), [], [], [], []
+    pose, links, axes, limits, names, parents = np.eye(4), [], [], [], [], []
     parent_of_first = None
     for j in joints:
         if parent_of_first is None and j.get("type") != "fixed":
             parent_of_first = pose.copy()     # the link joint 1 turns against
+        parents.append(pose)
         pose = pose @ _origin_in(j, label)
         if j.get("type") == "fixed":
             continue
@@ -500,6 +509,52 @@ def _robot_of_text(text, label, tip, name) -> SerialRobot:
     flange = np.linalg.inv(frames[-1]) @ pose
     flange[3] = [0.0, 0.0, 0.0, 1.0]
     from .robot_file import check_plausible
-    return check_plausible(SerialRobot(mdh, frames[0], flange, np.array(limits), sign,
-                                       name if name is not None else root.get("name", "")),
-                           f"{label} (URDF: metres and radians)")
+    robot = check_plausible(SerialRobot(mdh, frames[0], flange, np.array(limits), sign,
+                                        name if name is not None else root.get("name", "")),
+                            f"{label} (URDF: metres and radians)")
+    return (robot, root, joints, parents, frames, links) if details else robot
+
+
+def _into_template(robot: SerialRobot, template, name, effort, velocity) -> str:
+    """``template`` (a URDF of the same chain) with its chain's joint origins and limits set to
+    ``robot``'s; links keep their names, meshes and frames relative to the moving parts (link
+    i sits where it sat against MDH frame i), effort and velocity stay unless given."""
+    text, label = _source(template)
+    nominal, root, joints, parents, frames, links = _robot_of_text(text, label, None, None, True)
+    if nominal.n_joints != robot.n_joints or (nominal.joint_sign != robot.joint_sign).any():
+        raise ValueError(f"template: {label} has {nominal.n_joints} joints (signs "
+                         f"{nominal.joint_sign.tolist()}), the robot {robot.n_joints} "
+                         f"({robot.joint_sign.tolist()}): not the same chain")
+    F = [robot.base]
+    for row in robot.mdh:
+        F.append(F[-1] @ mdh_transform(*row))
+    pose, moved, i = np.eye(4), np.eye(4), 0       # moved: new pose of the last moving link
+    for j, parent in zip(joints, parents):
+        origin = j.find("origin")
+        if origin is None:
+            origin = ET.SubElement(j, "origin")
+        if j.get("type") == "fixed":
+            T = _origin_in(j, label)
+            pose = moved @ np.linalg.inv(links[i - 1]) @ parent @ T if i else parent @ T
+        else:
+            lk = F[i + 1] @ np.linalg.inv(frames[i + 1]) @ links[i]
+            par = moved @ np.linalg.inv(links[i - 1]) @ parent if i else parent
+            T, pose, moved = np.linalg.inv(par) @ lk, lk, lk
+            lim = j.find("limit") if j.find("limit") is not None else ET.SubElement(j, "limit")
+            lim.set("lower", _fmt(robot.limits[i, 0]))
+            lim.set("upper", _fmt(robot.limits[i, 1]))
+            for key, value in (("effort", effort), ("velocity", velocity)):
+                if value is not None or lim.get(key) is None:
+                    lim.set(key, _fmt(_per_joint(0.0 if value is None else value,
+                                                 robot.n_joints, key)[i]))
+            i += 1
+        if j is joints[-1] and j.get("type") == "fixed":
+            T = np.linalg.inv(pose @ np.linalg.inv(T)) @ F[-1] @ robot.flange    # the new tip
+        origin.set("xyz", " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3]))
+        origin.set("rpy", " ".join(_fmt(v) for v in _rpy(T[:3, :3])))
+    if joints[-1].get("type") != "fixed":
+        raise ValueError(f"template: {label} ends in a moving joint; robocal needs a fixed "
+                         "joint to the tool frame (e.g. tool0) to carry the calibrated flange")
+    if name is not None:
+        root.set("name", str(name))
+    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -20,4 +20,14 @@ parts:
     chapters:
       - file: book/10_appendix
       - file: book/api
+        sections:
+          - file: book/api/top
+          - file: book/api/kinematics
+          - file: book/api/data
+          - file: book/api/ga
+          - file: book/api/nn
+          - file: book/api/calibration
+          - file: book/api/guards
+          - file: book/api/parallel
+          - file: book/api/paper
       - file: book/references

@@ -30,6 +30,8 @@ SIGMA_ORIENTATION_RAD = float(np.deg2rad(0.0025))
 #: of an industrial arm leaves well under one millimetre.
 MAX_RMS_MM = 5.0
 _ROWS = 200          # rows the cause search uses (evenly spread)
+__all__ = ["check_fit", "FitCheck", "frames_only_rms", "likely_causes", "MAX_RMS_MM",
+           "ResidualWarning", "rms", "SIGMA_ORIENTATION_RAD", "SIGMA_POSITION_MM"]
 
 
 class ResidualWarning(UserWarning):

@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""Write book/api.md: the API reference of every public name of ``robocal``.
+"""Write the API reference: book/api.md (an index) and one page per subpackage in book/api/.
 
-    .venv/bin/python tools/api_page.py          # rewrite book/api.md
-    .venv/bin/python tools/api_page.py --check  # exit 1 if book/api.md is stale
+    .venv/bin/python tools/api_page.py          # rewrite the pages
+    .venv/bin/python tools/api_page.py --check  # exit 1 if a page is stale or missing
 
 Names are grouped by the public module that exports them (``robocal``, then
-its subpackages in the order of the book, the opt-in modules last). Functions
-and classes are rendered by Sphinx autodoc with napoleon (numpydoc sections).
-``tests/test_api_page.py`` fails when a public name is missing from the page.
+its subpackages in the order of the book, the opt-in modules last), one page
+each. Functions and classes are rendered by Sphinx autodoc with napoleon
+(numpydoc sections). ``tests/test_api_page.py`` fails when a public name is
+missing from the pages.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "book" / "api.md"
+FOLDER = ROOT / "book" / "api"
 #: (module, title), in the order of the book; each module's ``__all__`` is its public API.
 MODULES = [
     ("robocal", "What `import robocal` gives"),
@@ -26,6 +28,7 @@ MODULES = [
     ("robocal.ga", "Genetic algorithm"),
     ("robocal.nn", "Networks"),
     ("robocal.calibration", "Calibration"),
+    ("robocal.guards", "Checks after a fit"),
     ("robocal.parallel", "Seeded tasks on executors (process pools, Dask)"),
 ]
 
@@ -35,40 +38,54 @@ def _where(obj) -> str:
     return getattr(obj, "__module__", "") or ""
 
 
-def page_text() -> str:
+def _file(name: str) -> str:
+    """The page of a module: book/api/<last part>.md (``robocal`` -> top.md)."""
+    return "top" if name == "robocal" else name.split(".")[-1]
+
+
+def pages() -> dict:
+    """{path: text} of the index page and the page of every module."""
     sys.path.insert(0, str(ROOT))
     import importlib
 
-    out = ["# API reference", "",
-           "Every public name of the `robocal` package. `import robocal` gives the names a user",
-           "needs (`robocal.__all__`); the rest is one import deeper, in the subpackage of its",
-           "concept (`robocal.kinematics`, `robocal.data`, ...); `robocal.paper` holds the paper's",
-           "numbers. Each name is listed once, where it is exported closest to the top, with the",
-           "module that defines it. Units: millimetres and radians; an MSE is in mm² per pose",
-           "unless its name says `axis`. This page is written by `tools/api_page.py`.", ""]
-    seen = set()
-    for name, title in MODULES:
+    index = ["# API reference", "",
+             "Every public name of the `robocal` package, one page per subpackage. `import "
+             "robocal`", "gives the names a user needs (`robocal.__all__`); the rest is one "
+             "import deeper, in", "the subpackage of its concept; `robocal.paper` holds the "
+             "paper's numbers. Each name is", "listed once, where it is exported closest to the "
+             "top, with the module that defines it.", "Units: millimetres and radians; an MSE is "
+             "in mm² per pose unless its name says `axis`.", "These pages are written by "
+             "`tools/api_page.py`.", ""]
+    out, seen = {}, set()
+    for name, title in MODULES + [("robocal.paper", "The paper's numbers")]:
         module = importlib.import_module(name)
-        names = [n for n in module.__all__ if not inspect.ismodule(getattr(module, n))]
-        names = [n for n in names if _key(getattr(module, n), name) not in seen]
-        if not names:
-            continue
-        out += [f"## `{name}`: {title}", "", "```{eval-rst}", f".. currentmodule:: {name}", ""]
-        for n in sorted(names, key=str.lower):
-            obj = getattr(module, n)
-            seen.add(_key(obj, name))
-            if inspect.isclass(obj) or inspect.isfunction(obj):
-                kind = "autoclass" if inspect.isclass(obj) else "autofunction"
-                out += [f".. {kind}:: {n}"] + (["   :members:"] if inspect.isclass(obj) else [])
-                out += ["", f"   Defined in ``{_where(obj)}``.", ""]
-            else:
-                there, as_name = _defining(obj, name)
-                out += [f".. autodata:: {there}.{as_name}", "   :no-value:", "",
-                        f"   Exported as ``{name}.{n}``.", ""]
-        out += ["```", ""]
-    paper = ["## `robocal.paper`", "", "```{eval-rst}", ".. automodule:: robocal.paper",
-             "   :members:", "   :no-value:", "```", ""]
-    return "\n".join(out + paper)
+        text = [f"# `{name}`: {title}", ""]
+        if name == "robocal.paper":
+            text += ["```{eval-rst}", ".. automodule:: robocal.paper", "   :members:",
+                     "   :no-value:", "```", ""]
+        else:
+            names = [n for n in module.__all__ if not inspect.ismodule(getattr(module, n))]
+            names = [n for n in names if _key(getattr(module, n), name) not in seen]
+            if not names:
+                continue
+            text += ["```{eval-rst}", f".. currentmodule:: {name}", ""]
+            for n in sorted(names, key=str.lower):
+                obj = getattr(module, n)
+                seen.add(_key(obj, name))
+                if inspect.isclass(obj) or inspect.isfunction(obj):
+                    kind = "autoclass" if inspect.isclass(obj) else "autofunction"
+                    text += [f".. {kind}:: {n}"] + (["   :members:"] if inspect.isclass(obj)
+                                                    else [])
+                    text += ["", f"   Defined in ``{_where(obj)}``.", ""]
+                else:
+                    there, as_name = _defining(obj, name)
+                    text += [f".. autodata:: {there}.{as_name}", "   :no-value:", "",
+                             f"   Exported as ``{name}.{n}``.", ""]
+            text += ["```", ""]
+        out[FOLDER / f"{_file(name)}.md"] = "\n".join(text)
+        index.append(f"- [`{name}`](api/{_file(name)}.md): {title}")
+    out[PAGE] = "\n".join(index) + "\n"
+    return out
 
 
 def _key(obj, package: str):
@@ -95,16 +112,22 @@ def _defining(obj, package: str) -> tuple[str, str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--check", action="store_true", help="only check that the page is current")
+    parser.add_argument("--check", action="store_true", help="only check that the pages are current")
     args = parser.parse_args()
-    text = page_text()
+    want = pages()
+    stale = [p for p, text in want.items() if not p.exists() or p.read_text() != text]
+    stale += [p for p in FOLDER.glob("*.md") if p not in want]
     if args.check:
-        if not PAGE.exists() or PAGE.read_text() != text:
-            print(f"{PAGE.relative_to(ROOT)} is stale: run tools/api_page.py", file=sys.stderr)
-            return 1
-        return 0
-    PAGE.write_text(text)
-    print(f"wrote {PAGE.relative_to(ROOT)}")
+        for p in stale:
+            print(f"{p.relative_to(ROOT)} is stale: run tools/api_page.py", file=sys.stderr)
+        return 1 if stale else 0
+    FOLDER.mkdir(exist_ok=True)
+    for p in stale:
+        if p in want:
+            p.write_text(want[p])
+        else:
+            p.unlink()
+        print(f"wrote {p.relative_to(ROOT)}")
     return 0
 
 

@@ -491,14 +491,14 @@ def cmd_report(args) -> int:
                          f"up to {iso['nominal']['repeats']} times: accuracy AP max "
                          f"{iso['nominal']['AP_max']:.3g} mm nominal, {iso['calibrated']['AP_max']:.3g}"
                          f" mm calibrated; repeatability RP max {iso['nominal']['RP_max']:.3g} mm")
-        if args.plot is not None:
-            from .plot import error_figure
-            error_figure(plot, x, result.nominal.fk(test.q)[:, :3, 3], result.predict(test.q),
-                         result.nominal.base[:3, 3], f"{shown(args.result)} on {shown(args.test)}")
-            print(f"wrote {shown(plot)}")
     title = (f"{PROG} report: {args.result}: {stored['type'] or type(result).__name__}, "
              f"method {getattr(result, 'method', '?')}, robot {stored['robot']}")
     print("\n".join(_report_lines(title, stats, stored["parameters"], warns) + notes))
+    if args.plot is not None:
+        from .plot import error_figure
+        error_figure(plot, x, result.nominal.fk(test.q)[:, :3, 3], result.predict(test.q),
+                     result.nominal.base[:3, 3], f"{shown(args.result)} on {shown(args.test)}")
+        print(f"wrote {shown(plot)}")
     return EXIT_OK
 
 

@@ -231,13 +231,6 @@ def _report_lines(title, stats: dict, params: list, warns: list) -> list:
     return [shown(line) for line in lines]
 
 
-def _predict_nominal(result, robot, estimated: bool):
-    """Positions of the nominal model: every result's ``nominal`` is the nominal table in
-    the frames of its measurements (the estimated ones when ``estimated``)."""
-    nominal = result.nominal if estimated else robot
-    return lambda q: nominal.fk(q)[:, :3, 3]
-
-
 def _inside(robot, q):
     from .kinematics.serial import LIMIT_TOL
     lim = robot.limits
@@ -349,13 +342,12 @@ def cmd_calibrate(args) -> int:
         warns.append(check.message())
     for w in warns:
         _progress(args, f"warning: {w}")
-    nominal = _predict_nominal(result, robot, args.frames == "estimate")
-    stats = {"nominal, training": distance_stats(nominal(q), m),
-             "calibrated, training": distance_stats(result.predict(q), m)}
-    if len(val):
-        stats["nominal, holdout"] = distance_stats(nominal(data.q[val]), data.measured_position[val])
-        stats["calibrated, holdout"] = distance_stats(result.predict(data.q[val]),
-                                                      data.measured_position[val])
+    stats = {}
+    for part, rows in (("training", train), ("holdout", val)):
+        if len(rows):
+            qq, mm = data.q[rows], data.measured_position[rows]
+            stats[f"nominal, {part}"] = distance_stats(result.nominal.fk(qq)[:, :3, 3], mm)
+            stats[f"calibrated, {part}"] = distance_stats(result.predict(qq), mm)
     params = _parameters(result, q, m)
     warns += _undetermined(params)
     summary = {"measurements": str(data.path), "unit": args.unit, "robot": str(args.robot),
@@ -383,46 +375,38 @@ def _stored_report(summary: dict, path) -> dict:
     """The summary block's parts the reports print, checked (a tampered file is named)."""
     from .filecheck import FileFormatError
 
-    def bad(field, expected):
-        raise FileFormatError(path, f"expected {expected}", field=field,
-                              prefix="not a robocal result ")
-
-    def number(v, none=False):
+    def num(v, none=True):
         return (v is None and none) or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
-    data = summary.get("data") or {}
-    if not isinstance(data, dict):
-        bad("summary.data", "a dict")
-    stats = data.get("stats_mm", {})
-    if not isinstance(stats, dict):
-        bad("summary.data.stats_mm", "a dict")
-    for label, st in stats.items():
-        if not isinstance(st, dict) or not all(number(st.get(k), k != "n")
-                                               for k in ("n", "rms", "mean", "p90", "max")):
-            bad(f"summary.data.stats_mm[{label!r}]", "n, rms, mean, p90, max (numbers)")
-    params = data.get("parameters", [])
-    if not isinstance(params, list):
-        bad("summary.data.parameters", "a list")
-    for i, q in enumerate(params):
-        if not isinstance(q, dict) or not isinstance(q.get("name"), str) or \
-                not isinstance(q.get("unit"), str) or not number(q.get("value"), True) or \
-                not number(q.get("std"), True):
-            bad(f"summary.data.parameters[{i}]", "name, value, std, unit")
-    warns = data.get("warnings", [])
-    if not isinstance(warns, list) or not all(isinstance(w, str) for w in warns):
-        bad("summary.data.warnings", "a list of strings")
-    robot = summary.get("robot") or {}
-    if not isinstance(robot, dict):
-        bad("summary.robot", "a dict")
-    kind = summary.get("type")
-    train = data.get("train_rows", [])
+    def check(where, value, ok, expected):
+        if not ok(value):
+            raise FileFormatError(path, f"expected {expected}", field=where,
+                                  prefix="not a robocal result ")
+        return value
+
+    def items(where, value, ok, expected):         # a list (or dict) checked item by item
+        for k, v in (value.items() if isinstance(value, dict) else enumerate(value)):
+            check(f"{where}[{k!r}]", v, ok, expected)
+        return value
+
+    data = check("summary.data", summary.get("data") or {}, dict.__instancecheck__, "a dict")
+    stats = items("summary.data.stats_mm", check("summary.data.stats_mm", data.get(
+        "stats_mm", {}), dict.__instancecheck__, "a dict"), lambda st: isinstance(st, dict) and all(
+        num(st.get(k), k != "n") for k in ("n", "rms", "mean", "p90", "max")),
+        "n, rms, mean, p90, max (numbers)")
+    params = items("summary.data.parameters", check("summary.data.parameters", data.get(
+        "parameters", []), list.__instancecheck__, "a list"), lambda p: isinstance(p, dict) and
+        all(isinstance(p.get(k), str) for k in ("name", "unit")) and num(p.get("value")) and
+        num(p.get("std")), "name, value, std, unit")
+    warns = check("summary.data.warnings", data.get("warnings", []), lambda w: isinstance(
+        w, list) and all(isinstance(x, str) for x in w), "a list of strings")
+    robot = check("summary.robot", summary.get("robot") or {}, dict.__instancecheck__, "a dict")
+    train, kind = data.get("train_rows", []), summary.get("type")
     return {"stats": stats, "measurements": data.get("measurements"), "unit": data.get("unit"),
-            "robot_file": data.get("robot"),
-            "train_rows": train if isinstance(train, list) and
-            all(isinstance(i, int) and not isinstance(i, bool) for i in train) else [],
-            "parameters": [(q["name"], q["value"], q["std"], q["unit"]) for q in params],
-            "warnings": warns, "robot": str(robot.get("name", "?")),
-            "type": kind if isinstance(kind, str) else None}
+            "robot_file": data.get("robot"), "warnings": warns,
+            "train_rows": train if isinstance(train, list) and all(num(i, False) for i in train)
+            else [], "parameters": [(q["name"], q["value"], q["std"], q["unit"]) for q in params],
+            "robot": str(robot.get("name", "?")), "type": kind if isinstance(kind, str) else None}
 
 
 def _training_rows(stored, test) -> int:

@@ -7,9 +7,17 @@ import pytest
 
 import robocal
 from robocal import from_urdf, to_urdf
+from robocal.kinematics.rotations import rpy_to_rotation as _from_rpy
 from robocal.kinematics.urdf import _rpy
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _axis_rotation(axis, angle: float) -> np.ndarray:
+    """Rotation matrix about the unit vector ``axis`` by ``angle`` (Rodrigues)."""
+    k = np.asarray(axis, float)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 REL = 1e-9   # agreement, relative to the arm's reach (mm)
 
 
@@ -140,7 +148,6 @@ def direct_fk(text, q):
     """FK of a URDF chain straight from its definition, origin . Rot(axis, q) per joint (mm)."""
     import xml.etree.ElementTree as ET
 
-    from robocal.kinematics.urdf import _axis_rotation, _from_rpy
     out = []
     for row in np.atleast_2d(q):
         T, k = np.eye(4), 0
@@ -189,7 +196,6 @@ def test_parallel_and_intersecting_axes():
     again = from_urdf(to_urdf(robot))
     np.testing.assert_allclose(again.fk(q), robot.fk(q), atol=1e-12)
     # by hand: the tip is the third link's frame
-    from robocal.kinematics.urdf import _axis_rotation, _from_rpy
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = _from_rpy([0.3, 0.2, 0.1]), [100.0, 200.0, 300.0]
     for (x, axis), qi in zip([((0, 0, 0), (0, 1, 0)), ((500, 0, 0), (0, 1, 0)),
@@ -203,7 +209,6 @@ def test_parallel_and_intersecting_axes():
 
 
 def test_rpy_accurate_near_gimbal_lock():
-    from robocal.kinematics.urdf import _from_rpy
     for pitch in (np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-9, -np.pi / 2 + 3e-7, 0.3):
         R = _from_rpy([0.7, pitch, -1.2])
         assert np.abs(_from_rpy(_rpy(R)) - R).max() < 1e-15 * 4

@@ -34,8 +34,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..filecheck import FileFormatError, lines_of, parse_number, read_text
+from ..filecheck import FileFormatError, lines_of, read_text
 from ..kinematics.rotations import rpy_to_rotation
+from .measurements import header_columns, number_cell
 
 ENV_VAR = "ROBOCAL_IPA_DATA"
 REPOSITORY = "https://github.com/christianlandgraf/ipa-robot-accuracy"
@@ -157,24 +158,7 @@ def _parse_row(line: str, n_cols: int, lineno: int, file: Path, header) -> list:
     if len(cells) != n_cols:
         raise FileFormatError(file, f"expected {n_cols} ';'-separated cells, found "
                                     f"{len(cells)} (truncated or malformed row)", line=lineno)
-    values = []
-    for name, cell in zip(header, cells):
-        v = parse_number(cell, ",")
-        if v is None:
-            try:
-                bad = not np.isfinite(float(cell.strip().replace(",", ".")))
-            except ValueError:
-                bad = False
-            what = "non-finite value" if bad else "empty cell" if not cell.strip() \
-                else "not a number"
-            raise FileFormatError(file, f"{what}: {cell.strip()!r} (expected a decimal number "
-                                        "with ',' as the decimal mark, like -12,5)",
-                                  line=lineno, column=name)
-        if not np.isfinite(v):
-            raise FileFormatError(file, f"non-finite value {cell.strip()!r}", line=lineno,
-                                  column=name)
-        values.append(v)
-    return values
+    return [number_cell(cell, lineno, name, file, ",") for name, cell in zip(header, cells)]
 
 
 def read_semicolon_csv(file) -> tuple[tuple, np.ndarray]:
@@ -201,14 +185,7 @@ def read_semicolon_csv(file) -> tuple[tuple, np.ndarray]:
         raise FileFormatError(file, "empty file (expected a ';'-separated header row and "
                                     "data rows)", line=1)
     header = tuple(c.strip() for c in lines[0].split(";"))
-    seen = {}
-    for k, name in enumerate(header):
-        if not name:
-            raise FileFormatError(file, f"header column {k + 1} has no name", line=1)
-        if name in seen:
-            raise FileFormatError(file, f"header names column {name!r} twice (columns "
-                                        f"{seen[name] + 1} and {k + 1})", line=1)
-        seen[name] = k
+    header_columns(header, file)
     rows = [_parse_row(line, len(header), k, file, header)
             for k, line in enumerate(lines[1:], start=2) if line.strip()]
     if not rows:

@@ -47,18 +47,24 @@ def _check_unit(unit) -> str:
     return unit
 
 
-def _joint_columns(header, file, lineno) -> list:
-    """Column indices of q1..qn, x, y, z; refuses duplicated, unnamed or skipped columns."""
+def header_columns(header, file, lineno=1) -> dict:
+    """{name: index} of a header row; refuses an unnamed or a duplicated column."""
     seen = {}
     for k, name in enumerate(header):
         if not name:
             raise FileFormatError(file, f"header column {k + 1} has no name (an empty cell "
-                                        "or a trailing comma); name every column", line=lineno)
+                                        "or a trailing separator); name every column", line=lineno)
         if name in seen:
             raise FileFormatError(file, f"header names column {name!r} twice (columns "
                                         f"{seen[name] + 1} and {k + 1}); each name once",
                                   line=lineno)
         seen[name] = k
+    return seen
+
+
+def _joint_columns(header, file, lineno) -> list:
+    """Column indices of q1..qn, x, y, z; refuses duplicated, unnamed or skipped columns."""
+    seen = header_columns(header, file, lineno)
     numbers = []
     for name in header:
         m = re.fullmatch(r"q([0-9]+)", name)
@@ -109,23 +115,21 @@ def _declared_unit(comments, unit, file):
                       f"(line {lineno})", line=lineno)
 
 
-def _number(cell, lineno, name, file) -> float:
-    v = parse_number(cell)
-    if v is None:
-        try:
-            bad = not np.isfinite(float(cell))
-        except ValueError:
-            bad = False
-        if bad:
-            raise FileFormatError(file, f"non-finite value {cell.strip()!r}", line=lineno,
-                                  column=name)
-        what = "empty cell" if not cell.strip() else f"not a number: {cell.strip()!r}"
-        raise FileFormatError(file, f"{what} (expected a decimal number like -12.5 or 1e-3)",
-                              line=lineno, column=name)
-    if not np.isfinite(v):
-        raise FileFormatError(file, f"non-finite value {cell.strip()!r}", line=lineno,
-                              column=name)
-    return v
+def number_cell(cell, lineno, column, file, decimal=".") -> float:
+    """A cell as a finite float, or :class:`FileFormatError` naming the file, line and column."""
+    v = parse_number(cell, decimal)
+    if v is not None and np.isfinite(v):
+        return v
+    text = cell.strip()
+    try:
+        bad = not np.isfinite(float(text.replace(",", ".") if decimal == "," else text))
+    except ValueError:
+        bad = False
+    what = f"non-finite value {text!r}" if bad else "empty cell" if not text else \
+        f"not a number: {text!r}"
+    like = "-12.5 or 1e-3" if decimal == "." else "-12,5, with ',' as the decimal mark"
+    raise FileFormatError(file, f"{what} (expected a decimal number like {like})", line=lineno,
+                          column=column)
 
 
 MARK = "# robocal measurements"
@@ -202,7 +206,7 @@ def read_measurements(path, unit) -> Measurements:
                                         f"{len(cells)}"
                                         + (" (a row cut short?)" if len(cells) < len(header)
                                            else ""), line=lineno)
-        rows.append([_number(cells[c], lineno, header[c], file) for c in cols])
+        rows.append([number_cell(cells[c], lineno, header[c], file) for c in cols])
         last_data = (lineno, cells)
     if header is None:
         raise FileFormatError(file, "no header rows (expected a header q1..qn,x,y,z and one "

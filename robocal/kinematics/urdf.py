@@ -32,6 +32,7 @@ import numpy as np
 
 from .._validate import as_real
 from ..filecheck import FileFormatError, read_text
+from .rotations import rpy_to_rotation
 from .serial import SerialRobot, mdh_transform
 
 MM_PER_M = 1000.0
@@ -61,17 +62,6 @@ def _rot(axis: str, angle: float) -> np.ndarray:
     R = np.eye(3)
     R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
     return R
-
-
-def _from_rpy(rpy) -> np.ndarray:
-    return _rot("z", rpy[2]) @ _rot("y", rpy[1]) @ _rot("x", rpy[0])
-
-
-def _axis_rotation(axis, angle: float) -> np.ndarray:
-    """Rotation matrix about the unit vector ``axis`` by ``angle`` (Rodrigues)."""
-    k = np.asarray(axis, float)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
 
 
 # --------------------------------------------------------------------------- export
@@ -224,7 +214,7 @@ def _origin_in(joint, label) -> np.ndarray:
     where = f"joint {joint.get('name')!r}"
     o = joint.find("origin")
     T = np.eye(4)
-    T[:3, :3] = _from_rpy(_floats(o, "rpy", [0, 0, 0], label, where))
+    T[:3, :3] = rpy_to_rotation(_floats(o, "rpy", [0, 0, 0], label, where))
     T[:3, 3] = _floats(o, "xyz", [0, 0, 0], label, where) * MM_PER_M
     return T
 

@@ -1,31 +1,12 @@
 """Robot description files: your own arm as a DH table in TOML.
 
-A robot file states the kinematic table, its convention and its units, the
-joint limits and, optionally, the base and flange frames::
-
-    # my_arm.toml -- read with robocal.load_robot("my_arm.toml")
-    name = "KUKA KR 6 R900 sixx"
-    convention = "modified"   # "modified" (Craig): alpha, a, theta, d (alpha, a of the row before)
-                              # "standard" (distal): theta, d, a, alpha
-    length_unit = "mm"        # "mm" or "m": a, d and the frames' translations
-    angle_unit = "deg"        # "deg" or "rad": alpha, theta, limits, rpy
-
-    # one row per joint, base to flange; theta is the offset: angle = sign * q + theta
-    joints = [
-      {alpha =   0, a =   0, theta =   0, d = 400, sign = -1, limits = [-170, 170]},
-      {alpha = -90, a =  25, theta =   0, d =   0, sign =  1, limits = [-190,  45]},
-      {alpha =   0, a = 455, theta = -90, d =   0, sign =  1, limits = [-120, 156]},
-      {alpha = -90, a =  35, theta =   0, d = 420, sign = -1, limits = [-185, 185]},
-      {alpha =  90, a =   0, theta =   0, d =   0, sign =  1, limits = [-120, 120]},
-      {alpha = -90, a =   0, theta =   0, d =  80, sign = -1, limits = [-350, 350]},
-    ]
-
-    [base]                    # world -> frame 0 (optional, default identity)
-    xyz = [0, 0, 0]           # length_unit
-    rpy = [0, 0, 0]           # angle_unit, R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF
-
-    [flange]                  # frame n -> flange (optional): xyz/rpy, or a 4 x 4 matrix
-    matrix = [[0, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]
+A robot file states the kinematic table, its convention (``"modified"``,
+Craig's alpha, a, theta, d, or ``"standard"``, theta, d, a, alpha), its units
+(``length_unit`` "mm" or "m", ``angle_unit`` "deg" or "rad"), one row per joint
+with its ``limits`` and, optionally, a ``[base]`` and a ``[flange]`` frame
+(``xyz`` and ``rpy``, R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF, or a 4 x 4
+``matrix``). ``examples/kr6r900.toml`` is the built-in KR6 written out, with
+every key commented; the how-to page of the book walks through it.
 
 ``sign`` is optional (default +1); a ``[[joints]]`` array of tables works as
 well as the inline rows. A standard-DH table is converted exactly to

@@ -568,17 +568,24 @@ def cmd_export(args) -> int:
 def cmd_import_ur(args) -> int:
     from .data.simulation import sample_joints
     from .filecheck import atomic_write
-    from .kinematics.robot_file import read_robot_file
-    from .kinematics.ur import read_ur_calibration, standard_dh_fk, ur_dh, ur_robot_toml
+    from .kinematics.robot_file import read_robot_file, robot_from_table, robot_toml
+    from .kinematics.ur import read_ur_calibration, read_ur_kinematics_yaml, standard_dh_fk, ur_dh
     source = _in_path(args.file, "FILE", "UR calibration file")
     out = _out_path(args.out, "--out", ".toml")
-    table = read_ur_calibration(source, args.model)
-    atomic_write(out, ur_robot_toml(table, f"{args.model.upper()} with the controller's "
-                                           f"calibration from {source.name}"))
-    robot = read_robot_file(out)
-    q = sample_joints(robot, 1000, rng=0)
-    vendor = standard_dh_fk(table, q)
-    diff = float(np.abs(robot.fk(q)[:, :3, 3] - vendor[:, :3, 3]).max())
+    q = None
+    if source.suffix.lower() in (".yaml", ".yml"):
+        robot = read_ur_kinematics_yaml(source)
+        q = sample_joints(robot, 1000, rng=0)
+        vendor = robot.fk(q)
+    else:
+        table = read_ur_calibration(source, args.model)
+        robot = robot_from_table(table, "standard", limits=[[-2 * np.pi, 2 * np.pi]] * 6)
+        q = sample_joints(robot, 1000, rng=0)
+        vendor = standard_dh_fk(table, q)
+    atomic_write(out, robot_toml(robot, f"{args.model.upper()} with the calibration of "
+                                        f"{source.name}: UR's DH base to its DH frame 6"))
+    back = read_robot_file(out)
+    diff = float(np.abs(back.fk(q)[:, :3, 3] - vendor[:, :3, 3]).max())
     if diff > 1e-6:
         out.unlink()
         raise FitRefused(f"the robot file's FK differs from the vendor's by {diff:.3g} mm")
@@ -586,7 +593,7 @@ def cmd_import_ur(args) -> int:
     print(f"{PROG} import-ur: {args.model} calibration of {shown(source)}: it moves the flange by "
           f"{np.sqrt(np.mean(moved ** 2)):.3g} mm RMS (max {moved.max():.3g} mm) from the "
           f"nominal {args.model} on 1000 random joints; the robot file's FK matches the "
-          f"controller's formula to {diff:.2g} mm")
+          f"file's kinematics to {diff:.2g} mm")
     print(f"wrote {shown(out)}")
     return EXIT_OK
 
@@ -682,8 +689,9 @@ def build_parser() -> argparse.ArgumentParser:
     u = sub.add_parser("import-ur", help="a robot file from a UR controller's calibration",
                        description="Turn the factory calibration a Universal Robots controller "
                        "stores (calibration.conf: delta_theta, delta_a, delta_d, delta_alpha) "
-                       "into a robot file, for --robot (calibrate with it, or compare its "
-                       "report with the nominal model's).")
+                       "or the ROS driver's ur_calibration file (.yaml) into a robot file, for "
+                       "--robot (calibrate with it, or compare its report with the nominal "
+                       "model's).")
     u.add_argument("file", metavar="FILE")
     u.add_argument("--model", required=True, choices=sorted(UR_MODELS),
                    help="the robot model, whose nominal table the deltas correct")

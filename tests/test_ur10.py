@@ -144,3 +144,33 @@ def test_import_ur_refuses_a_damaged_file(tmp_path, edit, message):
     f.write_text(edit(CONF))
     with pytest.raises(robocal.FileFormatError, match="calibration.conf.*" + message):
         read_ur_calibration(f, "ur10")
+
+
+def test_import_ur_reads_the_ros_calibration_yaml(tmp_path, capsys):
+    """A ur_calibration file written from a calibrated table (each entry the joint origin
+    [Tx(a) Rx(alpha)]_{i-1} [Rz(theta) Tz(d)]_i in URDF form) imports to that table's FK."""
+    from robocal.cli import main
+    from robocal.kinematics.ur import read_ur_calibration, standard_dh_transform
+    from robocal.kinematics.urdf import _rpy
+    (tmp_path / "calibration.conf").write_text(CONF)
+    table = read_ur_calibration(tmp_path / "calibration.conf", "ur10")
+    lines = ["kinematics:"]
+    prev = np.eye(4)
+    for name, (theta, d, a, alpha) in zip(robocal.kinematics.ur.UR_YAML_LINKS, table):
+        origin = prev @ standard_dh_transform(theta, d, 0.0, 0.0)
+        x, y, z = origin[:3, 3] / 1000.0
+        roll, pitch, yaw = _rpy(origin[:3, :3])
+        lines += [f"  {name}:"] + [f"    {k}: {float(v)!r}" for k, v in
+                                   zip(("x", "y", "z", "roll", "pitch", "yaw"),
+                                       (x, y, z, roll, pitch, yaw))]
+        prev = standard_dh_transform(0.0, 0.0, a, alpha)
+    (tmp_path / "robot_calibration.yaml").write_text("\n".join(lines + ["  hash: calib_1"]) + "\n")
+    code = main(["import-ur", str(tmp_path / "robot_calibration.yaml"), "--model", "ur10",
+                 "--out", str(tmp_path / "from_yaml.toml")])
+    assert code == 0, capsys.readouterr().err
+    robot = robocal.load_robot(tmp_path / "from_yaml.toml")
+    q = robocal.sample_joints(robot, 50, rng=4)
+    np.testing.assert_allclose(robot.fk(q), standard_dh_fk(table, q), rtol=0, atol=1e-8)
+    (tmp_path / "bad.yaml").write_text("\n".join(lines[:-1]) + "\n")
+    with pytest.raises(robocal.FileFormatError, match="bad.yaml: kinematics.wrist_3: missing"):
+        robocal.kinematics.ur.read_ur_kinematics_yaml(tmp_path / "bad.yaml")

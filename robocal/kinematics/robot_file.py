@@ -290,6 +290,20 @@ def _robot_of_doc(doc, path, label) -> SerialRobot:
     return check_plausible(robot, label)
 
 
+def robot_toml(robot: SerialRobot, comment: str = "") -> str:
+    """A robot file (modified DH, mm, rad, base and flange as matrices) that reads back as
+    ``robot``, to rounding of the printed floats (``repr``: exact)."""
+    import json
+    rows = "".join(f"  {{alpha = {al!r}, a = {a!r}, theta = {t!r}, d = {d!r}, sign = {int(s)}, "
+                   f"limits = [{lo!r}, {hi!r}]}},\n" for (al, a, t, d), s, (lo, hi) in
+                   zip(robot.mdh.tolist(), robot.joint_sign, robot.limits.tolist()))
+    frames = "".join(f"\n[{k}]\nmatrix = {np.asarray(T, float).tolist()!r}\n"
+                     for k, T in (("base", robot.base), ("flange", robot.flange)))
+    return (f"# {comment}\n" if comment else "") + (
+        f"name = {json.dumps(robot.name)}\nconvention = \"modified\"\nlength_unit = \"mm\"\n"
+        f"angle_unit = \"rad\"\njoints = [\n{rows}]\n{frames}")
+
+
 def load_robot(spec) -> SerialRobot:
     """A robot by name or file: "kr6r900", "ur10", a ``.toml`` robot file or a ``.urdf``.
 

@@ -22,6 +22,8 @@ ROS ``base_link`` turned by pi about z). No rounding enters the conversion.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .._validate import as_real, check_array
@@ -168,20 +170,49 @@ def read_ur_calibration(path, model: str) -> np.ndarray:
     return table
 
 
-def ur_robot_toml(table, name: str) -> str:
-    """A robot file (:mod:`robocal.kinematics.robot_file`) holding a UR standard-DH table."""
-    rows = "".join(f"  {{theta = {t!r}, d = {d!r}, a = {a!r}, alpha = {al!r}, "
-                   f"limits = [{-2 * np.pi!r}, {2 * np.pi!r}]}},\n"
-                   for t, d, a, al in np.asarray(table, float).tolist())
-    return (f"# {name}\n# UR's DH base frame (ROS base_link turned by pi about z) to DH frame 6 "
-            f"(the tool flange)\nname = {_toml_string(name)}\nconvention = \"standard\"\n"
-            f"length_unit = \"mm\"\nangle_unit = \"rad\"\njoints = [\n{rows}]\n")
+#: The entries of a ROS ``ur_calibration`` kinematics file, base to flange.
+UR_YAML_LINKS = ("shoulder", "upper_arm", "forearm", "wrist_1", "wrist_2", "wrist_3")
 
 
-def _toml_string(text: str) -> str:
-    """``text`` as a TOML basic string (JSON's escapes are TOML's)."""
-    import json
-    return json.dumps(str(text))
+def read_ur_kinematics_yaml(path) -> SerialRobot:
+    """The robot of a ROS ``ur_calibration`` file, as ``ur_description`` builds its URDF.
+
+    The file (``kinematics:`` then ``shoulder`` ... ``wrist_3``, each with
+    ``x, y, z`` in metres and ``roll, pitch, yaw`` in radians) holds each joint's
+    origin in its parent link, URDF-style (``R = Rz(yaw) Ry(pitch) Rx(roll)``),
+    every axis z, from ``base_link_inertia`` (UR's DH base) to ``wrist_3_link``.
+    """
+    import re
+
+    from ..filecheck import FileFormatError, lines_of, parse_number, read_text
+    from .urdf import from_urdf
+    values, link = {}, None
+    for lineno, line in enumerate(lines_of(read_text(path, "UR kinematics file")), start=1):
+        head = re.fullmatch(r"  (\w+):\s*(\S.*)?", line)
+        key = re.fullmatch(r"    (x|y|z|roll|pitch|yaw):\s*(\S+)\s*", line)
+        if head:
+            link = head.group(1) if head.group(1) in UR_YAML_LINKS else None
+        elif key and link:
+            v = parse_number(key.group(2))
+            if v is None:
+                raise FileFormatError(path, f"{link}.{key.group(1)}: not a number: "
+                                            f"{key.group(2)!r}", line=lineno)
+            values.setdefault(link, {})[key.group(1)] = v
+    joints = []
+    for i, name in enumerate(UR_YAML_LINKS):
+        v = values.get(name, {})
+        missing = [k for k in ("x", "y", "z", "roll", "pitch", "yaw") if k not in v]
+        if missing:
+            raise FileFormatError(path, f"kinematics.{name}: missing {missing} (a ur_calibration "
+                                        f"file lists x, y, z, roll, pitch, yaw of "
+                                        f"{', '.join(UR_YAML_LINKS)})")
+        joints.append(f'<joint name="{name}" type="revolute"><parent link="l{i}"/>'
+                      f'<child link="l{i + 1}"/><origin xyz="{v["x"]!r} {v["y"]!r} {v["z"]!r}" '
+                      f'rpy="{v["roll"]!r} {v["pitch"]!r} {v["yaw"]!r}"/><axis xyz="0 0 1"/>'
+                      f'<limit lower="{-2 * np.pi!r}" upper="{2 * np.pi!r}" effort="0" '
+                      'velocity="0"/></joint>')
+    end = '<joint name="tool" type="fixed"><parent link="l6"/><child link="tool0"/></joint>'
+    return from_urdf(f'<robot name="UR from {Path(path).name}">{"".join(joints)}{end}</robot>')
 
 
 def ur10() -> SerialRobot:

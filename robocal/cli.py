@@ -27,6 +27,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -195,14 +196,15 @@ def _frame_rows(fit) -> list:
 
 
 #: A frame parameter less well determined than this (1 sigma) is warned about.
-POOR_FRAME = {"mm": 1.0, "deg": 0.1}
+POOR_FRAME = MappingProxyType({"mm": 1.0, "deg": 0.1})
 
 
 def _undetermined(params) -> list:
     poor = [f"{n} +- {s:.3g} {u}" for n, _, s, u in params
             if n.startswith(("base_", "tool_")) and s is not None and s > POOR_FRAME[u]]
     return [f"poorly determined frames ({', '.join(poor)}; above {POOR_FRAME['mm']:g} mm or "
-            f"{POOR_FRAME['deg']:g} deg): measure poses that turn every joint further"] if poor else []
+            f"{POOR_FRAME['deg']:g} deg): measure poses that turn every joint further"
+            ] if poor else []
 
 
 def _format_stats(label: str, s: dict) -> str:
@@ -416,7 +418,8 @@ def _training_rows(stored, test) -> int:
     try:
         train = read_measurements(stored["measurements"], stored["unit"])
         rows = np.asarray(stored["train_rows"], int)
-        train = np.hstack([train.q, train.measured_position])[rows[(rows >= 0) & (rows < len(train))]]
+        rows = rows[(rows >= 0) & (rows < len(train))]
+        train = np.hstack([train.q, train.measured_position])[rows]
     except (TypeError, ValueError, OSError):
         return 0
     seen = {tuple(np.round(r, 9)) for r in train}
@@ -464,17 +467,18 @@ def cmd_report(args) -> int:
             warns.append(f"{shared} of {len(test)} rows of --test {shown(args.test)} are "
                          "training rows of this result: the test line is no independent check")
         if stats["calibrated, test"]["rms"] > MAX_RMS_MM:
-            warns.append(f"--test {shown(args.test)} lies {stats['calibrated, test']['rms']:.4g} mm "
-                         f"RMS from the calibrated model, {frames_only_rms(result.robot, test.q, x):.3g}"
-                         " mm once its frames are fitted again: another tracker set-up, another "
-                         "robot or another --unit?")
-        iso = {k: iso9283(test.q, x, f(test.q)) for k, f in
-               (("nominal", lambda q: result.nominal.fk(q)[:, :3, 3]), ("calibrated", result.predict))}
+            refit = frames_only_rms(result.robot, test.q, x)
+            warns.append(f"--test {shown(args.test)} lies {stats['calibrated, test']['rms']:.4g} "
+                         f"mm RMS from the calibrated model, {refit:.3g} mm once its frames are "
+                         "fitted again: another tracker set-up, another robot or another --unit?")
+        iso = {k: iso9283(test.q, x, f(test.q)) for k, f in (
+            ("nominal", lambda q: result.nominal.fk(q)[:, :3, 3]), ("calibrated", result.predict))}
         if iso["nominal"]:
             notes.append(f"ISO 9283-style, over {iso['nominal']['poses']} poses of --test measured "
                          f"up to {iso['nominal']['repeats']} times: accuracy AP max "
-                         f"{iso['nominal']['AP_max']:.3g} mm nominal, {iso['calibrated']['AP_max']:.3g}"
-                         f" mm calibrated; repeatability RP max {iso['nominal']['RP_max']:.3g} mm")
+                         f"{iso['nominal']['AP_max']:.3g} mm nominal, "
+                         f"{iso['calibrated']['AP_max']:.3g} mm calibrated; repeatability RP "
+                         f"max {iso['nominal']['RP_max']:.3g} mm")
     title = (f"{PROG} report: {args.result}: {stored['type'] or type(result).__name__}, "
              f"method {getattr(result, 'method', '?')}, robot {stored['robot']}")
     print("\n".join(_report_lines(title, stats, stored["parameters"], warns) + notes))
@@ -558,7 +562,8 @@ def cmd_export(args) -> int:
                          f"{rot:.3g}): nothing written")
     atomic_write(out, text)
     print(f"{PROG} export: {shown(robot.name or source)}, {robot.n_joints} revolute joints; read "
-          f"back, the URDF's FK matches to {diff:.2g} mm (rotation {rot:.2g}) on 1000 random joints")
+          f"back, the URDF's FK matches to {diff:.2g} mm (rotation {rot:.2g}) on 1000 random "
+          "joints")
     if template is not None:
         print(f"(joint and link names, meshes and limits as in {shown(template)})")
     print(f"wrote {shown(out)}")
@@ -589,7 +594,8 @@ def cmd_import_ur(args) -> int:
     if diff > 1e-6:
         out.unlink()
         raise FitRefused(f"the robot file's FK differs from the vendor's by {diff:.3g} mm")
-    moved = np.linalg.norm(vendor[:, :3, 3] - standard_dh_fk(ur_dh(args.model), q)[:, :3, 3], axis=1)
+    nominal = standard_dh_fk(ur_dh(args.model), q)
+    moved = np.linalg.norm(vendor[:, :3, 3] - nominal[:, :3, 3], axis=1)
     print(f"{PROG} import-ur: {args.model} calibration of {shown(source)}: it moves the flange by "
           f"{np.sqrt(np.mean(moved ** 2)):.3g} mm RMS (max {moved.max():.3g} mm) from the "
           f"nominal {args.model} on 1000 random joints; the robot file's FK matches the "

@@ -467,7 +467,7 @@ def test_load_ipa_malformed_copies(tmp_path, lines, match):
 def _good_copy(root):
     f = root / data_ipa.SERIES_FILES["C"]
     f.parent.mkdir(parents=True)
-    f.write_text("\n".join(GOOD_IPA))
+    f.write_text("\n".join(GOOD_IPA) + "\n")
     return root
 
 

@@ -276,6 +276,8 @@ def load_ipa(path=None, series: str = "C") -> IPAData:
     """
     file = series_file(path, series)
     header, values = read_semicolon_csv(file)
+    _columns(header, values, JOINT_COLUMNS + GOAL_COLUMNS + POSITION_COLUMNS + ANGLE_COLUMNS
+             + (TEMPERATURE_COLUMN, TIME_COLUMN), file)            # a foreign file: say so first
     if str(series).upper() in ENDS_WITH_NEWLINE:
         with open(file, "rb") as f:
             f.seek(-1, os.SEEK_END)

@@ -15,6 +15,7 @@ import io as _io
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -24,7 +25,8 @@ from ..kinematics.serial import as_real_array
 UNITS = ("rad", "deg")
 
 
-ORIENTATION = {"rpy": ("roll", "pitch", "yaw"), "rotvec": ("rotvec_x", "rotvec_y", "rotvec_z")}
+ORIENTATION = MappingProxyType({"rpy": ("roll", "pitch", "yaw"),
+                                "rotvec": ("rotvec_x", "rotvec_y", "rotvec_z")})
 
 
 @dataclass(frozen=True, eq=False)

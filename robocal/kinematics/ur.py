@@ -23,6 +23,7 @@ ROS ``base_link`` turned by pi about z). No rounding enters the conversion.
 from __future__ import annotations
 
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -32,13 +33,13 @@ from .serial import SerialRobot
 #: Universal Robots' published nominal standard-DH lengths (d1, a2, a3, d4, d5, d6) in mm
 #: ("DH parameters for calculations of kinematics and dynamics", Universal Robots support
 #: article); alpha is (pi/2, 0, 0, pi/2, -pi/2, 0) and theta 0 on every model.
-UR_MODELS = {"ur3": (151.9, -243.65, -213.25, 112.35, 85.35, 81.9),
-             "ur5": (89.159, -425.0, -392.25, 109.15, 94.65, 82.3),
-             "ur10": (127.3, -612.0, -572.3, 163.941, 115.7, 92.2),
-             "ur3e": (151.85, -243.55, -213.2, 131.05, 85.35, 92.1),
-             "ur5e": (162.5, -425.0, -392.2, 133.3, 99.7, 99.6),
-             "ur10e": (180.7, -612.7, -571.55, 174.15, 119.85, 116.55),
-             "ur16e": (180.7, -478.4, -360.0, 174.15, 119.85, 116.55)}
+UR_MODELS = MappingProxyType({"ur3": (151.9, -243.65, -213.25, 112.35, 85.35, 81.9),
+                               "ur5": (89.159, -425.0, -392.25, 109.15, 94.65, 82.3),
+                               "ur10": (127.3, -612.0, -572.3, 163.941, 115.7, 92.2),
+                               "ur3e": (151.85, -243.55, -213.2, 131.05, 85.35, 92.1),
+                               "ur5e": (162.5, -425.0, -392.2, 133.3, 99.7, 99.6),
+                               "ur10e": (180.7, -612.7, -571.55, 174.15, 119.85, 116.55),
+                               "ur16e": (180.7, -478.4, -360.0, 174.15, 119.85, 116.55)})
 _DELTAS = ("delta_theta", "delta_a", "delta_d", "delta_alpha")
 
 

@@ -64,7 +64,8 @@ argv = st.one_of(
               st.lists(token, max_size=9)).map(lambda t: [t[0], *t[1]]))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(argv)
 def test_the_command_line_never_shows_a_traceback(folder, capsys, args):
     old = os.getcwd()

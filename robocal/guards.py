@@ -113,7 +113,14 @@ def likely_causes(robot, q, measured, unit=None, robots=None, factor=5.0) -> tup
     here = frames_only_rms(robot, q, measured)
     found = [(hint, frames_only_rms(r, qq, m))
              for hint, r, qq, m in _alternatives(robot, q, measured, unit, robots)]
-    return tuple(sorted((c for c in found if c[1] * factor <= here), key=lambda c: c[1]))
+    found = [c for c in found if c[1] * factor <= here]
+    axes = [c for c in found if c[0].startswith("position columns")]
+    if len(axes) > 1:     # a mirror image: any one swap undoes it, so say which are candidates
+        pairs = " or ".join(h.split()[2] + "/" + h.split()[4].rstrip(":") for h, _ in axes)
+        found = [c for c in found if c not in axes] + [(
+            f"two position columns swapped ({pairs}: the positions are a mirror image, which "
+            "swap the fit cannot tell): check the order of x, y, z", min(r for _, r in axes))]
+    return tuple(sorted(found, key=lambda c: c[1]))
 
 
 def check_fit(robot, q, measured, fit_rms, sigma=SIGMA_POSITION_MM, limit=MAX_RMS_MM,

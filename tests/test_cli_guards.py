@@ -44,7 +44,8 @@ def run(capsys, *argv):
 @pytest.mark.parametrize("file, unit, robot, cause", [
     ("radians.csv", "deg", "kr6r900", "the joint columns look like radians: --unit rad"),
     ("q23.csv", "deg", "kr6r900", "joint columns q2 and q3 swapped"),
-    ("yz.csv", "deg", "kr6r900", "position columns y and z swapped"),
+    ("yz.csv", "deg", "kr6r900", "two position columns swapped (x/y or x/z or y/z: the "
+                                 "positions are a mirror image"),
     ("good.csv", "deg", "ur10", "data of another robot: --robot kr6r900"),
 ])
 def test_a_wrong_fit_is_refused_with_its_cause(d, capsys, file, unit, robot, cause):
@@ -68,7 +69,7 @@ def test_the_right_file_passes_and_the_api_warns(d, capsys):
                        "--frames", "estimate", "--out", d / "good", "-q")
     assert code == 0 and "warnings:" not in out
     m = robocal.read_measurements(d / "yz.csv", "deg")
-    with pytest.warns(ResidualWarning, match="position columns y and z swapped"):
+    with pytest.warns(ResidualWarning, match="two position columns swapped"):
         check = check_fit(robocal.kr6r900(), m.q, m.measured_position, 200.0, warn=True)
     assert not check.ok and check.frames_rms > 50
     with warnings.catch_warnings():

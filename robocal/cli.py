@@ -352,7 +352,8 @@ def cmd_calibrate(args) -> int:
             stats[f"calibrated, {part}"] = distance_stats(result.predict(qq), mm)
     params = _parameters(result, q, m)
     warns += _undetermined(params)
-    summary = {"measurements": str(data.path), "unit": args.unit, "robot": str(args.robot),
+    summary = {"measurements": str(data.path.resolve()), "unit": args.unit,
+               "robot": robot_arg if isinstance(robot_arg, str) else str(robot_arg.resolve()),
                "method": args.method, "frames": args.frames, "seed": args.seed,
                "holdout": args.holdout, "train_rows": train.tolist(),
                "holdout_rows": val.tolist(), "stats_mm": stats, "warnings": warns,

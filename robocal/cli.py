@@ -3,7 +3,7 @@
 ::
 
     robocal calibrate MEASUREMENTS.csv --robot ROBOT --unit {rad,deg} --out PREFIX
-                      [--method lm] [--frames {given,estimate}] [--holdout 0.2] [--seed 0]
+                      [--method METHOD] [--frames {given,estimate}] [--holdout 0.2] [--seed 0]
                       [--fix NAME,...] [--max-rms MM] [--sigma-position MM]
                       [--sigma-orientation DEG] [--force] [-q]
     robocal report RESULT.json [--test MEASUREMENTS.csv --unit {rad,deg} [--plot FIGURE.png]]
@@ -165,6 +165,9 @@ def _parameters(result, q, measured) -> list:
     from .kinematics.serial import error_names
     rows = []
     result = getattr(result, "parametric", result)      # a hybrid's LM step
+    ident = (getattr(result, "info", {}) or {}).get("identified")
+    if isinstance(result, CalibrationResult) and getattr(ident, "std", None) is not None:
+        return _fit_parameters(result, ident)
     if isinstance(result, CalibrationResult) and result.method != "frames":
         names = error_names(result.robot.n_joints)
         # the table's errors as the equivalent errors of the identifiable (free) set
@@ -180,31 +183,92 @@ def _parameters(result, q, measured) -> list:
 
 
 def _frame_rows(fit) -> list:
-    """The estimated frames as rows: base roll/pitch/yaw (deg; R = Rz Ry Rx, the 1-sigma
-    carried over from the rotation vector's covariance), base and tool xyz (mm)."""
-    from .kinematics.rotations import rotation_to_rpy, rotvec_to_rotation
-    R0 = fit.base[:3, :3]
-    rpy = rotation_to_rpy(R0)
-    J = np.column_stack([(rotation_to_rpy(rotvec_to_rotation(h) @ R0) - rpy) / 1e-7
-                         for h in np.eye(3) * 1e-7])
-    std = np.sqrt(np.clip(np.diag(J @ fit.covariance[:3, :3] @ J.T), 0, None))
-    rows = [(f"base_{k}", float(np.rad2deg(v)), float(np.rad2deg(e)), "deg")
-            for k, v, e in zip(("roll", "pitch", "yaw"), rpy, std)]
+    """The frames estimated alone (a :class:`~robocal.calibration.FrameFit`) as rows: base
+    roll/pitch/yaw (deg; the 1-sigma carried over from the rotation vector's covariance),
+    base and tool xyz (mm)."""
+    rpy, std = _rpy_with_std(fit.base[:3, :3], fit.covariance[:3, :3])
+    rows = [(f"base_{k}", v, e, "deg") for k, v, e in zip(("roll", "pitch", "yaw"), rpy, std)]
     values = np.concatenate([fit.base[:3, 3], fit.tool])
     return rows + [(name, float(v), float(e), "mm")
                    for name, v, e in zip(fit.parameters[3:], values, fit.std[3:])]
 
 
+def _rpy_with_std(R0, cov) -> tuple:
+    """Roll, pitch, yaw of ``R0`` (deg, R = Rz Ry Rx) and their 1-sigma from ``cov`` (3, 3),
+    the covariance of a left rotation vector increment (rad^2); std None without ``cov``."""
+    from .kinematics.rotations import rotation_to_rpy, rotvec_to_rotation
+    rpy = rotation_to_rpy(R0)
+    values = [float(np.rad2deg(v)) for v in rpy]
+    if cov is None:
+        return values, [None] * 3
+    J = np.column_stack([(rotation_to_rpy(rotvec_to_rotation(h) @ R0) - rpy) / 1e-7
+                         for h in np.eye(3) * 1e-7])
+    std = np.sqrt(np.clip(np.diag(J @ cov @ J.T), 0, None))
+    return values, [float(np.rad2deg(e)) for e in std]
+
+
 #: A frame parameter less well determined than this (1 sigma) is warned about.
-POOR_FRAME = MappingProxyType({"mm": 1.0, "deg": 0.1})
+POOR_FRAME = MappingProxyType({"mm": 1.0, "deg": 0.1, "rad": float(np.deg2rad(0.1))})
 
 
 def _undetermined(params) -> list:
-    poor = [f"{n} +- {s:.3g} {u}" for n, _, s, u in params
-            if n.startswith(("base_", "tool_")) and s is not None and s > POOR_FRAME[u]]
+    poor = [f"{n} +- {s:.3g} {u.split()[0]}" for n, _, s, u in params
+            if n.startswith(("base_", "tool_")) and s is not None
+            and s > POOR_FRAME.get(u.split()[0], np.inf)]
     return [f"poorly determined frames ({', '.join(poor)}; above {POOR_FRAME['mm']:g} mm or "
             f"{POOR_FRAME['deg']:g} deg): measure poses that turn every joint further"
             ] if poor else []
+
+
+def _fit_parameters(result, ident) -> list:
+    """Rows of the one fit (``info["identified"]``): every fitted parameter with its value
+    and 1-sigma, those the poses do not determine marked (held at nominal along the
+    undetermined directions), the jointly fitted base rotation as roll/pitch/yaw (deg),
+    then the frames the fit held."""
+    n = result.robot.n_joints
+    values = np.concatenate([np.asarray(result.errors, float).ravel(), np.full(12, np.nan)])
+    info = result.info
+    k0 = 4 * n
+    if "base" in info:
+        values[k0 + 3:k0 + 6] = np.asarray(info["base"])[:3, 3]
+        # the probe in the flange: the estimated offset, then the fit's step from it
+        start = getattr(info.get("frames"), "tool", np.zeros(3))
+        values[k0 + 9:] = start + np.asarray(info.get("tool_step", np.eye(4)))[:3, 3]
+    rows = []
+    for k, name in enumerate(ident.names):
+        status = ident.status[name]
+        if status == "not fitted":
+            continue
+        if name == "base_rx":
+            rows += _base_rpy_rows(info, ident, k)
+        if name in ("base_rx", "base_ry", "base_rz"):
+            continue
+        unit = "rad" if name[1:].startswith(("alpha", "theta")) or "_r" in name else "mm"
+        v = None if np.isnan(values[k]) else float(values[k])
+        if status == "determined":
+            rows.append((name, v, float(ident.std[k]), unit))
+        elif status == "weak":
+            rows.append((name, v, float(ident.std[k]), f"{unit}  weak"))
+        else:
+            rows.append((name, v, None, f"{unit}  {status}"))
+    fit = info.get("frames")
+    if "base" not in info and fit is not None and hasattr(fit, "std"):
+        rows += _frame_rows(fit)
+    return rows
+
+
+def _base_rpy_rows(info, ident, k) -> list:
+    """The fitted base rotation (``ident`` columns k..k+2, a left rotation vector) as
+    roll/pitch/yaw rows (deg): the weakest status of the three, with its 1-sigma where the
+    poses determine all three."""
+    names = ident.names[k:k + 3]
+    status = [ident.status[nm] for nm in names]
+    worst = next((s for s in ("undetermined", "fixed", "weak") if s in status), "determined")
+    cov = getattr(ident, "covariance", None)
+    cov = None if cov is None or worst in ("undetermined", "fixed") else cov[k:k + 3, k:k + 3]
+    rpy, std = _rpy_with_std(np.asarray(info["base"])[:3, :3], cov)
+    unit = "deg" if worst == "determined" else f"deg  {worst}"
+    return [(f"base_{a}", v, e, unit) for a, v, e in zip(("roll", "pitch", "yaw"), rpy, std)]
 
 
 def _format_stats(label: str, s: dict) -> str:
@@ -219,11 +283,12 @@ def _report_lines(title, stats: dict, params: list, warns: list) -> list:
     lines += [_format_stats(label, s) for label, s in stats.items()]
     if params:
         lines.append("identified parameters (rad, mm; +- 1 sigma from the Jacobian and residuals):")
+        framed = False
         for name, value, std, unit in params:
-            if name == "base_roll":
-                lines.append("  frames, estimated before the table fit (base: the robot in the "
-                             "measuring frame, roll/pitch/yaw R = Rz Ry Rx; tool: the probe in "
-                             "the flange):")
+            if name.startswith(("base_", "tool_")) and not framed:
+                framed = True
+                lines.append("  frames (base: the robot in the measuring frame, roll/pitch/yaw "
+                             "R = Rz Ry Rx; tool: the probe in the flange):")
             v = "-" if value is None else f"{value:+.6e}"
             s = "" if std is None else f" +- {std:.2e}"
             lines.append(f"  {name:<10} {v:>14}{s} {unit}")
@@ -273,19 +338,32 @@ def _split(n: int, holdout: float, seed: int):
 
 
 # --------------------------------------------------------------------------- commands
+#: The methods that fit measured orientations with the positions (``orientation=``).
+ORIENTATION_METHODS = ("geometric", "hybrid_cv")
+
+
+def _fix_methods() -> list:
+    """The methods that hold chosen parameters (``calibrate(..., fix=[...])``)."""
+    from .calibration.core import METHODS, _option_names
+    return [m for m in sorted(METHODS) if "fix" in _option_names(m)]
+
+
 def _fit(calibrate, robot, q, m, args, **kw):
     """``calibrate`` with the command line's options, its warnings caught (one line each)."""
     if args.fix:
         kw["fix"] = [f.strip() for f in args.fix.split(",") if f.strip()]
+        can = _fix_methods()
+        if args.method not in can:
+            raise UsageError(f"--fix: --method {args.method} cannot hold parameters; "
+                             f"--method {', '.join(can)} can")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             result = calibrate(robot, q, m, method=args.method, rng=np.random.default_rng(
                 np.random.SeedSequence([args.seed, 2])), **kw)
         except ValueError as e:
-            if "fix" in kw and "'fix'" in str(e):
-                raise UsageError(f"--fix: --method {args.method} cannot hold parameters in "
-                                 "this version of robocal") from None
+            if "fix" in kw and str(e).startswith("fix:"):
+                raise UsageError(f"--fix: {one_line(e).removeprefix('fix:').strip()}") from None
             raise
     return result, list(dict.fromkeys(one_line(w.message) for w in caught))
 
@@ -319,12 +397,15 @@ def cmd_calibrate(args) -> int:
     data = _read(source, args.unit, robot, "MEASUREMENTS")
     train, val = _split(len(data), args.holdout, args.seed)
     q, m = data.q[train], data.measured_position[train]
-    _check_frames(args, robot, q, m)
     kw = {"base": "estimate", "tool": "estimate"} if args.frames == "estimate" else {}
+    if args.method is None:
+        from .calibration.core import DEFAULT_METHOD
+        args.method = DEFAULT_METHOD["estimated" if kw else "otherwise"]
+    _check_frames(args, robot, q, m)
     if len(val):
         kw.update(q_val=data.q[val], measured_val=data.measured_position[val])
     orientation = getattr(data, "orientation", None)
-    if orientation is not None and args.method in ("geometric", "hybrid_cv"):
+    if orientation is not None and args.method in ORIENTATION_METHODS:
         kw.update(orientation=orientation[train], sigma_position=args.sigma_position,
                   sigma_orientation=np.deg2rad(args.sigma_orientation))
     _progress(args, f"calibrating {shown(robot.name or args.robot)} with {args.method} on "
@@ -625,8 +706,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="unit of the joint columns (required: never guessed)")
     c.add_argument("--out", required=True, metavar="PREFIX",
                    help="result file name (.json is added); never overwritten")
-    c.add_argument("--method", default="lm", choices=sorted(METHODS),
-                   help="lm (default), ga, de, frames, nn or hybrid")
+    c.add_argument("--method", default=None, choices=sorted(METHODS),
+                   help="default: geometric (table, base and tool jointly) with --frames "
+                        "estimate, else lm (the table); or ga, de, frames, nn, hybrid, hybrid_cv")
     c.add_argument("--frames", default="given", choices=("given", "estimate"),
                    help="given: the robot's base and flange frames hold (default); estimate: "
                         "the positions are a probe in a tracker's frame, identify both frames")
@@ -634,8 +716,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fraction of the poses held out for validation (default 0)")
     c.add_argument("--seed", type=int, default=0, help="seed of the holdout split and of the "
                    "population methods (default 0)")
-    c.add_argument("--fix", metavar="NAME,...", help="hold these parameters at their nominal "
-                   "values (names as the report prints them, e.g. dtheta1,dd1)")
+    c.add_argument("--fix", metavar="NAME,...", help="hold these parameters at their start "
+                   "values (the nominal table, the estimated frames): table errors as the report "
+                   "prints them (e.g. dtheta1,dd1), frames as base_rx..base_z, tool_rx..tool_z "
+                   "(robocal.calibration.parameter_names); with --method "
+                   f"{', '.join(_fix_methods())}")
     c.add_argument("--max-rms", type=float, default=MAX_RMS_MM, metavar="MM",
                    help=f"refuse a fit that leaves more than this RMS (default {MAX_RMS_MM:g} mm: "
                         "a geometric calibration of an industrial arm leaves under 1 mm)")

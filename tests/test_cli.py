@@ -58,9 +58,9 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
                          "--unit", "deg", "--out", files / "r1", "--frames", "estimate",
                          "--holdout", "0.25", "--seed", "4")
     assert code == 0
-    assert "calibrating KUKA KR 6 R900 sixx with lm on 75 poses (25 held out)" in err
+    assert "calibrating KUKA KR 6 R900 sixx with geometric on 75 poses (25 held out)" in err
     res = robocal.load_result(files / "r1.json")
-    assert isinstance(res, robocal.CalibrationResult) and res.method == "lm"
+    assert isinstance(res, robocal.CalibrationResult) and res.method == "geometric"
     summary = json.loads((files / "r1.json").read_text())["summary"]["data"]
     assert len(summary["holdout_rows"]) == 25 and summary["frames"] == "estimate"
     # the printed numbers are the result's errors on the rows it names
@@ -72,12 +72,13 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
                                rtol=1e-3, atol=1e-4)
     assert got[1] < 0.2                                          # mm, after calibration
     assert stats_line(out, "nominal, holdout")[1] > 0.5          # mm, before
-    # identified parameters with uncertainties, and the estimated frames
+    # identified parameters with uncertainties, and the jointly fitted frames (the base
+    # translation is redundant with the first joint's errors: undetermined on its own)
     assert re.search(r"dtheta2 +[-+]\d\.\d+e[-+]\d+ \+- \d\.\d+e[-+]\d+ rad", out)
-    assert re.search(r"base_x +\+2\.49\d+e\+03 \+- ", out)
+    assert re.search(r"base_x +\+2\.49\d+e\+03 mm  undetermined", out)
     # the base rotation as roll/pitch/yaw in degrees (set: 0.01, -0.02, 2.0 rad)
     for name, deg in (("base_roll", 0.573), ("base_pitch", -1.146), ("base_yaw", 114.59)):
-        value = re.search(rf"{name} +(\S+) \+- \S+ deg", out).group(1)
+        value = re.search(rf"{name} +(\S+) (?:\+- \S+ )?deg", out).group(1)
         assert abs(float(value) - deg) < 0.05, name
     assert "warnings:" not in out
     assert f"wrote {files / 'r1.json'}" in out
@@ -264,9 +265,9 @@ def test_the_howto_example_numbers(tmp_path, capsys):
                        "--out", tmp_path / "my_kr6", "-q")
     assert code == 0
     np.testing.assert_allclose(stats_line(out, "calibrated, training"),
-                               [48, 0.0776, 0.0685, 0.1097, 0.1732], atol=2e-4)
+                               [48, 0.0323, 0.0297, 0.0437, 0.0656], atol=2e-4)
     np.testing.assert_allclose(stats_line(out, "calibrated, holdout"),
-                               [12, 0.1327, 0.1096, 0.2252, 0.2333], atol=2e-4)
+                               [12, 0.0436, 0.0401, 0.0626, 0.0736], atol=2e-4)
     code, out, _ = run(capsys, "compensate", tmp_path / "my_kr6.json", ex / "kr6_targets.csv",
                        "--unit", "deg", "--out", tmp_path / "commands.csv", "-q")
     assert code == 0 and "5 commands" in out
@@ -303,8 +304,15 @@ def test_orientation_columns_reach_the_geometric_fit(tmp_path, capsys):
         assert code == 0 and stats_line(out, "calibrated, training")[1] < 0.1
         res = robocal.load_result(tmp_path / f"g_{name}.json")
         assert _angle_deg(res.robot.fk(q)[:, :3, :3], T[:, :3, :3]).max() < 0.01     # deg
+    # the default joint fit uses them too; lm fits positions only and says so
     code, out, _ = run(capsys, "calibrate", tmp_path / "six.csv", "--robot", "kr6r900", "--unit",
-                       "deg", "--frames", "estimate", "--out", tmp_path / "lm", "-q")
+                       "deg", "--frames", "estimate", "--out", tmp_path / "default", "-q")
+    res = robocal.load_result(tmp_path / "default.json")
+    assert code == 0 and res.method == "geometric" and res.info["orientation"] is True
+    assert _angle_deg(res.robot.fk(q)[:, :3, :3], T[:, :3, :3]).max() < 0.01     # deg
+    code, out, _ = run(capsys, "calibrate", tmp_path / "six.csv", "--robot", "kr6r900", "--unit",
+                       "deg", "--frames", "estimate", "--method", "lm", "--out", tmp_path / "lm",
+                       "-q")
     assert code == 0 and "--method lm fits positions only (--method geometric uses both)" in out
 
 

@@ -1,6 +1,7 @@
 """The command line's guard rails: wrong data refused with its likely cause, file arguments
 refused before anything is computed, misses that exit non-zero."""
 import os
+import re
 import warnings
 
 import numpy as np
@@ -142,14 +143,20 @@ def test_version(capsys):
     assert code == 0 and out == f"robocal {robocal.__version__}\n"
 
 
-def test_fix_is_passed_on_or_refused_by_name(d, capsys, monkeypatch):
-    seen = {}
-
-    def fake(robot, q, m, **kw):
-        seen.update(kw)
-        raise ValueError("options: unknown option(s) ['fix'] for method 'lm'")
-    monkeypatch.setattr(robocal.calibration, "calibrate", fake)
+def test_fix_holds_the_named_parameters_or_is_refused_by_name(d, capsys):
+    code, out, _ = run(capsys, "calibrate", d / "good.csv", "--robot", "kr6r900", "--unit",
+                       "deg", "--frames", "estimate", "--out", d / "fx", "--fix", "dtheta2, dd3",
+                       "-q")
+    res = robocal.load_result(d / "fx.json")
+    assert code == 0 and res.info["fixed"] == ["dtheta2", "dd3"]
+    assert res.errors[1, 2] == 0.0 and res.errors[2, 3] == 0.0          # held at nominal
+    assert re.search(r"dtheta2 +[-+]\d\.\d+e[-+]\d+ rad  fixed", out)
+    assert re.search(r"dtheta3 +[-+]\d\.\d+e[-+]\d+ \+- \S+ rad", out)   # the others fitted
     code, _, err = run(capsys, "calibrate", d / "good.csv", "--robot", "kr6r900", "--unit", "deg",
-                       "--frames", "estimate", "--out", d / "fx", "--fix", "dtheta1, dd1", "-q")
-    assert seen["fix"] == ["dtheta1", "dd1"]
-    assert code == 2 and "--fix: --method lm cannot hold parameters" in err
+                       "--frames", "estimate", "--out", d / "fx2", "--fix", "dtheta9", "-q")
+    assert code == 2 and "--fix: unknown parameter name(s) ['dtheta9']" in err
+    code, _, err = run(capsys, "calibrate", d / "good.csv", "--robot", "kr6r900", "--unit", "deg",
+                       "--frames", "estimate", "--method", "ga", "--out", d / "fx3",
+                       "--fix", "dtheta2", "-q")
+    assert code == 2 and "--fix: --method ga cannot hold parameters; --method geometric" in err
+    assert not (d / "fx2.json").exists() and not (d / "fx3.json").exists()

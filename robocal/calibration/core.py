@@ -34,12 +34,12 @@ from ..kinematics.serial import (
     check_positions,
 )
 from .frames import FrameFit, _with_frames, apply_frames, estimate_frames, fit_frames
-from .geometric import fit_geometric
+from .geometric import fit_geometric, fit_lm
 from .hybrid import fit_hybrid
 from .hybrid_cv import fit_hybrid_cv
 from .identification import Identifiability, identifiability
 from .nonparametric import OUTPUTS, fit_nn
-from .problem import Fit, Problem, fit_de, fit_ga, fit_lm
+from .problem import Fit, Problem, fit_de, fit_ga
 from .results import CalibrationResult, UndeterminedWarning
 
 #: The frame trap: measurements farther than this RMS (mm) from the modelled flange warn.
@@ -188,7 +188,12 @@ def make_problem(robot, q, measured, q_val=None, measured_val=None) -> Problem:
     return Problem(robot, q, position, ident, q_val, measured_val)
 
 
-def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_val=None,
+#: The method of ``calibrate(method=None)``: the joint frame + table fit when the frames
+#: are estimated, else the table fit.
+DEFAULT_METHOD = MappingProxyType({"estimated": "geometric", "otherwise": "lm"})
+
+
+def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_val=None,
               base=None, tool=None, **options) -> CalibrationResult:
     """Identify the MDH table errors of ``robot`` from measured flange positions.
 
@@ -200,15 +205,22 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
         Joint values of the measured poses, rad, inside the joint limits.
     measured : (N, 3) or (N, 4, 4) array
         Measured flange positions (or poses; only positions are used), mm.
-    method : {"lm", "ga", "de", "nn", "frames", "hybrid", "geometric", "hybrid_cv"}
+    method : None or {"lm", "ga", "de", "nn", "frames", "hybrid", "geometric", "hybrid_cv"}
+        None (default): "geometric" (the joint frame + table fit) when
+        ``base=tool="estimate"``, else "lm" (:data:`DEFAULT_METHOD`).
+        "lm" and "geometric" are masks of the one least-squares fit
+        (:mod:`robocal.calibration.fit`): "lm" the MDH table with the frames
+        held, "geometric" the table, base and tool jointly; both hold what the
+        poses do not determine at nominal (``info["identified"]``) and take
+        ``fix=[...]`` (names of :func:`robocal.calibration.parameter_names`).
         A key of :data:`METHODS` ("nn": :func:`robocal.calibration.fit_nn`,
         returns its own result type; "frames": base and tool frames only,
         :func:`robocal.calibration.fit_frames`; "hybrid": LM, joint error maps and
         a network on what they leave, :func:`robocal.calibration.fit_hybrid`, its own
         result type; "geometric": MDH errors, base and full tool pose jointly
         from positions and, with ``orientation=``, orientations, weighted by
-        ``sigma_position`` mm / ``sigma_orientation`` rad, ridge toward the
-        nominal table chosen inside the training poses,
+        ``sigma_position`` mm / ``sigma_orientation`` rad, optionally a ridge
+        toward the nominal table chosen inside the training poses (``prior="cv"``),
         :func:`robocal.calibration.fit_geometric`; "hybrid_cv": "geometric", then joint
         maps and a network only as far as cross-validation inside the training
         poses supports them, :func:`robocal.calibration.fit_hybrid_cv`, its own result type).
@@ -231,9 +243,11 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
     **options
         Method options, all checked before anything is fitted (an unknown
         name or a bad value is a ``ValueError`` naming it): lm -- ``max_nfev``
-        (100), ``tol`` (1e-15, the tolerance of scipy's
-        least squares on the cost, the step and the gradient), ``refine`` (3
-        Gauss-Newton steps); ga -- ``population``
+        (200), ``tol`` (1e-12, the tolerance of scipy's
+        least squares on the cost, the step and the gradient), ``fix``,
+        ``sigma_position`` (mm), ``on_worse`` ("warn" or "raise"); geometric -- those
+        and ``orientation``, ``sigma_orientation``, ``prior``, ``ridges``, ``folds``
+        (:func:`robocal.calibration.fit_geometric`); ga -- ``population``
         (30), ``generations``, ``max_seconds``, ``target`` (training MSE,
         mm^2), ``bounds`` ((0.02 rad, 2 mm)), ``encoding`` ("identifiable" or
         "raw") and any :class:`robocal.GAOptions` field; de --
@@ -283,6 +297,8 @@ def calibrate(robot, q, measured, method="lm", rng=None, q_val=None, measured_va
     >>> res.train_mse < 1e-16
     True
     """
+    if method is None:
+        method = DEFAULT_METHOD["estimated" if _is_estimate(base) else "otherwise"]
     if not isinstance(method, str) or method not in METHODS:
         raise ValueError(f"method: expected one of {sorted(METHODS)}, got {method!r}")
     check_rng(rng, "rng")
@@ -382,7 +398,6 @@ def _harmonics(v, name):
 #: method's own constructor does not check: GAOptions and NetworkConfig check theirs).
 OPTION_CHECKS = MappingProxyType({
     "max_nfev": lambda v, n: check_int(v, n, minimum=1),
-    "refine": lambda v, n: check_int(v, n, minimum=0),
     "maxiter": lambda v, n: check_int(v, n, minimum=1),
     "popsize": lambda v, n: check_int(v, n, minimum=1),
     "num_threads": lambda v, n: check_int(v, n, minimum=1, allow_none=True),
@@ -419,7 +434,7 @@ def check_options(method: str, options: dict) -> None:
                          f"valid are {sorted(names)}")
     for name, value in options.items():
         if name == "tol":
-            check_float(value, name, minimum=0, strict=method in ("lm", "hybrid"))
+            check_float(value, name, minimum=0, strict=method in ("lm", "hybrid", "geometric"))
         elif name == "output" and method == "nn":
             check_choice(value, name, OUTPUTS)
         elif name in ("inputs", "config"):

@@ -160,3 +160,25 @@ def test_fix_holds_the_named_parameters_or_is_refused_by_name(d, capsys):
                        "--fix", "dtheta2", "-q")
     assert code == 2 and "--fix: --method ga cannot hold parameters; --method geometric" in err
     assert not (d / "fx2.json").exists() and not (d / "fx3.json").exists()
+
+
+def test_fitted_base_rotation_prints_as_roll_pitch_yaw_with_its_sigma(d, capsys):
+    """Held with the first joint's errors (which it absorbs otherwise), the joint fit
+    determines the base rotation: roll/pitch/yaw in degrees, the 1-sigma carried over from
+    the rotation vector's covariance."""
+    from robocal.kinematics.rotations import rotation_to_rpy
+    code, out, _ = run(capsys, "calibrate", d / "good.csv", "--robot", "kr6r900", "--unit",
+                       "deg", "--frames", "estimate", "--out", d / "rpy", "-q",
+                       "--fix", "dalpha1,da1,dtheta1,dd1,dd2,dtheta6,dd6")
+    assert code == 0
+    res = robocal.load_result(d / "rpy.json")
+    ident = res.info["identified"]
+    k = ident.names.index("base_rx")
+    assert [ident.status[nm] for nm in ident.names[k:k + 3]] == ["determined"] * 3
+    rotvec_std = np.rad2deg(ident.std[k:k + 3])
+    want = np.rad2deg(rotation_to_rpy(res.info["base"][:3, :3]))
+    for name, deg in zip(("base_roll", "base_pitch", "base_yaw"), want):
+        value, std = re.search(rf"{name} +(\S+) \+- (\S+) deg", out).groups()
+        assert abs(float(value) - deg) <= 1e-6 * max(1.0, abs(deg)), name     # 7 digits
+        assert 0.2 * rotvec_std.min() < float(std) < 5 * rotvec_std.max(), name
+    assert abs(want[2] - np.rad2deg(2.0)) < 0.1        # set: yaw 2 rad

@@ -76,15 +76,23 @@ def test_calibrate_writes_a_loadable_result_and_reports(files, capsys):
     # translation is redundant with the first joint's errors: undetermined on its own)
     assert re.search(r"dtheta2 +[-+]\d\.\d+e[-+]\d+ \+- \d\.\d+e[-+]\d+ rad", out)
     assert re.search(r"base_x +\+2\.49\d+e\+03 mm  undetermined", out)
+    # the base rotation as roll/pitch/yaw in degrees (set: 0.01, -0.02, 2.0 rad)
+    for name, deg in (("base_roll", 0.573), ("base_pitch", -1.146), ("base_yaw", 114.59)):
+        value = re.search(rf"{name} +(\S+) (?:\+- \S+ )?deg", out).group(1)
+        assert abs(float(value) - deg) < 0.05, name
     assert "warnings:" not in out
     assert f"wrote {files / 'r1.json'}" in out
 
 
-def test_frame_trap_shows_in_the_report(files, capsys):
+def test_frame_trap_exits_2_with_the_flag_to_pass(files, capsys):
     code, out, err = run(capsys, "calibrate", files / "tracker.csv", "--robot", "kr6r900",
                          "--unit", "deg", "--out", files / "trap", "-q")
-    assert code == 0 and err == ""                               # -q: nothing on stderr
-    assert "warnings:" in out and "base='estimate', tool='estimate'" in out
+    assert code == 2 and out == "" and "pass --frames estimate" in err
+    assert "base='estimate'" not in err and not (files / "trap.json").exists()
+    code, out, err = run(capsys, "calibrate", files / "tracker.csv", "--robot", "kr6r900",
+                         "--unit", "deg", "--out", files / "trap", "-q", "--force")
+    assert code == 0 and (files / "trap.json").exists()
+    assert "warnings:" in out and "the fit leaves" in out
     assert stats_line(out, "nominal, training")[1] > 1000
 
 
@@ -111,7 +119,7 @@ def test_never_overwrites(files, estimated, capsys):
     (["calibrate", "{d}/tracker.csv", "--robot", "kr6r900", "--out", "{d}/x"],
      "the following arguments are required: --unit"),
     (["calibrate", "{d}/tracker.csv", "--robot", "kr6r900", "--unit", "rad", "--out", "{d}/x"],
-     "tracker.csv: the file says joints in deg, but unit='rad'"),
+     "MEASUREMENTS: {d}/tracker.csv: the file says joints in deg, but --unit rad"),
     (["calibrate", "{d}/missing.csv", "--robot", "kr6r900", "--unit", "rad", "--out", "{d}/x"],
      "missing.csv"),
     (["calibrate", "{d}/tracker.csv", "--robot", "kr16", "--unit", "deg", "--out", "{d}/x"],
@@ -126,7 +134,7 @@ def test_never_overwrites(files, estimated, capsys):
      "broken.csv, line 3, column 'q2': not a number: 'abc'"),
     (["calibrate", "{d}/tracker.csv", "--robot", "kr6r900", "--unit", "deg", "--out",
       "{d}/nofolder/x"], "--out: folder"),
-    (["report", "{d}/nothing.json"], "RESULT: {d}/nothing.json: no such file"),
+    (["report", "{d}/nothing.json"], "RESULT: {d}/nothing.json: no such result file"),
     (["report", "{d}/tracker.csv"], "not a robocal result file"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ])
@@ -161,6 +169,18 @@ def test_report_with_a_test_file(files, estimated, capsys):
     np.testing.assert_allclose(stats_line(out, "calibrated, test")[1], want["rms"], rtol=1e-3)
     assert stats_line(out, "calibrated, holdout")[0] == 20      # stored with the result
     assert "dtheta2" in out
+    want = distance_stats(res.nominal.fk(m.q)[:, :3, 3], m.measured_position)
+    np.testing.assert_allclose(stats_line(out, "nominal, test")[1], want["rms"], rtol=1e-3)
+    assert stats_line(out, "nominal, test")[1] > 5 * stats_line(out, "calibrated, test")[1]
+    assert "80 of 100 rows of --test" in out and "are training rows" in out
+    # the same poses measured from another tracker position
+    moved = robocal.xyzrpy_to_pose([1000.0, 200.0, 0.0, 0.0, 0.0, 0.5])
+    x = m.measured_position @ moved[:3, :3].T + moved[:3, 3]
+    robocal.write_measurements(files / "moved.csv", m.q[:30], x[:30], unit="deg")
+    code, out, _ = run(capsys, "report", estimated, "--test", files / "moved.csv", "--unit", "deg")
+    assert code == 0 and "rows of --test" not in out
+    assert re.search(r"lies \S+ mm RMS from the calibrated model, 0\.\d+ mm once its frames are "
+                     "fitted again: another tracker set-up", out)
     code, _, err = run(capsys, "report", estimated, "--test", files / "tracker.csv")
     assert code == 2 and "--unit: required with --test" in err
 
@@ -180,6 +200,21 @@ def test_compensate(files, estimated, capsys):
     code, _, err = run(capsys, "compensate", estimated, files / "targets.csv", "--unit", "deg",
                        "--out", files / "cmds.csv")
     assert code == 2 and "exists" in err
+
+
+def test_export_keeps_the_input_urdf(files, capsys):
+    urdf = ROOT / "examples" / "kr6r900sixx.urdf"
+    code, _, _ = run(capsys, "calibrate", files / "flange.csv", "--robot", urdf, "--unit", "rad",
+                     "--out", files / "from_urdf", "-q")
+    assert code == 0
+    code, out, _ = run(capsys, "export", files / "from_urdf.json", "--urdf", files / "named.urdf",
+                       "--effort", "12")
+    assert code == 0 and f"names, meshes and limits as in {urdf}" in out
+    text = (files / "named.urdf").read_text()
+    assert 'name="joint_a1"' in text and 'name="joint_1"' not in text and 'effort="12.0"' in text
+    res = robocal.load_result(files / "from_urdf.json")
+    q = robocal.sample_joints(res.robot, 100, rng=1)
+    assert np.abs(robocal.from_urdf(files / "named.urdf").fk(q) - res.robot.fk(q)).max() < 1e-6
 
 
 def test_export(files, estimated, capsys):
@@ -236,3 +271,77 @@ def test_the_howto_example_numbers(tmp_path, capsys):
     code, out, _ = run(capsys, "compensate", tmp_path / "my_kr6.json", ex / "kr6_targets.csv",
                        "--unit", "deg", "--out", tmp_path / "commands.csv", "-q")
     assert code == 0 and "5 commands" in out
+
+
+def _angle_deg(R1, R2):
+    from scipy.spatial.transform import Rotation
+    return np.rad2deg(Rotation.from_matrix(np.swapaxes(R1, -1, -2) @ R2).magnitude())
+
+
+def test_orientation_columns_reach_the_geometric_fit(tmp_path, capsys):
+    """6-D data on the command line: roll/pitch/yaw columns in deg, or a rotation vector in rad."""
+    from scipy.spatial.transform import Rotation
+    r = robocal.kr6r900()
+    true = r.with_errors(robocal.random_errors(r, rng=1))
+    q = robocal.sample_joints(r, 80, rng=5)
+    base = robocal.xyzrpy_to_pose([2500.0, -400.0, -700.0, 0.01, -0.02, 2.0])
+    T = base @ true.fk(q) @ robocal.xyzrpy_to_pose([10.0, -5.0, 60.0, 0.1, 0.2, 0.3])
+    m = T[:, :3, 3] + np.random.default_rng(3).normal(0.0, 0.02, (80, 3))
+    robocal.write_measurements(tmp_path / "six.csv", q, m, "deg", orientation=T[:, :3, :3])
+    back = robocal.read_measurements(tmp_path / "six.csv", "deg")
+    assert _angle_deg(back.orientation, T[:, :3, :3]).max() < 1e-9
+    assert "roll_deg,pitch_deg,yaw_deg" in (tmp_path / "six.csv").read_text()
+    rv = Rotation.from_matrix(T[:, :3, :3]).as_rotvec()
+    (tmp_path / "rv.csv").write_text("q1,q2,q3,q4,q5,q6,x,y,z,rotvec_x_rad,rotvec_y_rad,"
+                                     "rotvec_z_rad\n" + "".join(",".join(map(repr, row)) + "\n"
+                                     for row in np.hstack([q, m, rv]).tolist()))
+    assert _angle_deg(robocal.read_measurements(tmp_path / "rv.csv", "rad").orientation,
+                      T[:, :3, :3]).max() < 1e-9
+    for name, unit in (("six.csv", "deg"), ("rv.csv", "rad")):
+        code, out, _ = run(capsys, "calibrate", tmp_path / name, "--robot", "kr6r900", "--unit",
+                           unit, "--frames", "estimate", "--method", "geometric",
+                           "--out", tmp_path / f"g_{name}", "-q")
+        assert code == 0 and stats_line(out, "calibrated, training")[1] < 0.1
+        res = robocal.load_result(tmp_path / f"g_{name}.json")
+        assert _angle_deg(res.robot.fk(q)[:, :3, :3], T[:, :3, :3]).max() < 0.01     # deg
+    # the default joint fit uses them too; lm fits positions only and says so
+    code, out, _ = run(capsys, "calibrate", tmp_path / "six.csv", "--robot", "kr6r900", "--unit",
+                       "deg", "--frames", "estimate", "--out", tmp_path / "default", "-q")
+    res = robocal.load_result(tmp_path / "default.json")
+    assert code == 0 and res.method == "geometric" and res.info["orientation"] is True
+    assert _angle_deg(res.robot.fk(q)[:, :3, :3], T[:, :3, :3]).max() < 0.01     # deg
+    code, out, _ = run(capsys, "calibrate", tmp_path / "six.csv", "--robot", "kr6r900", "--unit",
+                       "deg", "--frames", "estimate", "--method", "lm", "--out", tmp_path / "lm",
+                       "-q")
+    assert code == 0 and "--method lm fits positions only (--method geometric uses both)" in out
+
+
+@pytest.mark.parametrize("header, message", [
+    ("q1,x,y,z,roll,pitch,yaw", "orientation columns .*the form and the unit in the names"),
+    ("q1,x,y,z,roll_deg,pitch_deg,yaw_rad", "orientation columns"),
+    ("q1,x,y,z,roll_deg,pitch_deg", "orientation columns"),
+    ("q1,x,y,z,roll_deg,pitch_deg,yaw_deg,rotvec_x_deg", "orientation columns"),
+])
+def test_orientation_columns_must_state_form_and_unit(tmp_path, header, message):
+    f = tmp_path / "o.csv"
+    f.write_text(header + "\n" + ",".join(["0.5"] * len(header.split(","))) + "\n")
+    with pytest.raises(robocal.FileFormatError, match="o.csv, line 1: " + message):
+        robocal.read_measurements(f, "rad")
+
+
+def test_report_plot_and_iso_numbers(files, estimated, capsys):
+    res = robocal.load_result(estimated)
+    m = robocal.read_measurements(files / "tracker.csv", unit="deg")
+    q = np.repeat(m.q[:4], 5, axis=0)                      # four poses, five times each
+    x = res.predict(q) + [0.05, 0.0, 0.0] + np.random.default_rng(0).normal(0, 0.01, (20, 3))
+    robocal.write_measurements(files / "repeat.csv", q, x, unit="deg")
+    code, out, _ = run(capsys, "report", estimated, "--test", files / "repeat.csv", "--unit",
+                       "deg", "--plot", files / "errors.png")
+    assert code == 0 and (files / "errors.png").stat().st_size > 10_000
+    line = next(s for s in out.splitlines() if s.startswith("ISO 9283-style"))
+    assert "over 4 poses of --test measured up to 5 times" in line
+    ap = float(re.search(r"(\S+) mm calibrated", line).group(1))
+    rp = float(re.search(r"RP max (\S+) mm", line).group(1))
+    assert 0.04 < ap < 0.07 and 0.02 < rp < 0.08           # the offset, and 3 sigma of noise
+    code, _, err = run(capsys, "report", estimated, "--plot", files / "e2.png")
+    assert code == 2 and "--plot: expected a .png, .pdf or .svg file name, with --test" in err

@@ -7,9 +7,17 @@ import pytest
 
 import robocal
 from robocal import from_urdf, to_urdf
+from robocal.kinematics.rotations import rpy_to_rotation as _from_rpy
 from robocal.kinematics.urdf import _rpy
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _axis_rotation(axis, angle: float) -> np.ndarray:
+    """Rotation matrix about the unit vector ``axis`` by ``angle`` (Rodrigues)."""
+    k = np.asarray(axis, float)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 REL = 1e-9   # agreement, relative to the arm's reach (mm)
 
 
@@ -140,7 +148,6 @@ def direct_fk(text, q):
     """FK of a URDF chain straight from its definition, origin . Rot(axis, q) per joint (mm)."""
     import xml.etree.ElementTree as ET
 
-    from robocal.kinematics.urdf import _axis_rotation, _from_rpy
     out = []
     for row in np.atleast_2d(q):
         T, k = np.eye(4), 0
@@ -189,7 +196,6 @@ def test_parallel_and_intersecting_axes():
     again = from_urdf(to_urdf(robot))
     np.testing.assert_allclose(again.fk(q), robot.fk(q), atol=1e-12)
     # by hand: the tip is the third link's frame
-    from robocal.kinematics.urdf import _axis_rotation, _from_rpy
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = _from_rpy([0.3, 0.2, 0.1]), [100.0, 200.0, 300.0]
     for (x, axis), qi in zip([((0, 0, 0), (0, 1, 0)), ((500, 0, 0), (0, 1, 0)),
@@ -203,7 +209,6 @@ def test_parallel_and_intersecting_axes():
 
 
 def test_rpy_accurate_near_gimbal_lock():
-    from robocal.kinematics.urdf import _from_rpy
     for pitch in (np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-9, -np.pi / 2 + 3e-7, 0.3):
         R = _from_rpy([0.7, pitch, -1.2])
         assert np.abs(_from_rpy(_rpy(R)) - R).max() < 1e-15 * 4
@@ -282,3 +287,57 @@ def test_a_cv_hybrid_exports_only_when_it_is_geometric():
     q = robocal.sample_joints(Mapped.robot, 50, rng=0)
     back = from_urdf(to_urdf(Mapped())).fk(q)
     np.testing.assert_allclose(back, Mapped.robot.fk(q), atol=1e-9)
+
+
+def _revolute(name, parent, child, xyz="0 0 0.4"):
+    return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="0" velocity="0"/></joint>')
+
+
+def test_detached_loops_mismatched_units_and_xacro_are_refused(tmp_path):
+    links = "".join(f'<link name="{k}"/>' for k in "abcde")
+    chain = _revolute("j1", "a", "b") + _revolute("j2", "b", "c")
+    with pytest.raises(ValueError, match=r"joints \['l1', 'l2'\] are not connected to the root "
+                                         "link 'a'"):
+        from_urdf(f'<robot name="x">{links}{chain}{_revolute("l1", "d", "e")}'
+                  f'{_revolute("l2", "e", "d")}</robot>')
+    with pytest.raises(ValueError, match="the flange would reach 800 m from the base: lengths in mm where metres"):
+        from_urdf(f'<robot name="x">{links}{chain.replace("0 0 0.4", "0 0 400")}</robot>')
+    with pytest.raises(ValueError, match="joint 1 would turn 340 rad|would turn 1.948e\\+04 deg"):
+        from_urdf(f'<robot name="x">{links}{chain.replace("-3", "-170").replace(chr(34) + "3", chr(34) + "170")}</robot>')
+    f = tmp_path / "arm.urdf.xacro"
+    f.write_text('<robot name="x" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+                 '<xacro:include filename="arm_macro.xacro"/><xacro:arm prefix=""/></robot>')
+    for source in (f, str(f)):
+        with pytest.raises(ValueError, match="arm.urdf.xacro: a xacro macro file, not URDF: "
+                                             "expand it first, e.g. 'xacro my_robot.urdf.xacro"):
+            robocal.load_robot(source)
+
+
+def test_export_into_the_input_urdf_keeps_names_meshes_and_limits(tmp_path):
+    """A calibrated robot written into the URDF it came from: the same joint and link names,
+    meshes riding on the same links, effort and velocity kept, and the calibrated FK."""
+    import xml.etree.ElementTree as ET
+    src = (EXAMPLES / "kr6r900sixx.urdf").read_text()
+    mesh = '<visual><geometry><mesh filename="package://kr6/meshes/link_3.stl"/></geometry></visual>'
+    src = src.replace('<link name="link_3"/>', f'<link name="link_3">{mesh}</link>')
+    src = src.replace('effort="0" velocity="0"', 'effort="30" velocity="6.5"', 1)
+    nominal = from_urdf(src)
+    calibrated = nominal.with_errors(robocal.random_errors(nominal, rng=4))
+    calibrated = robocal.SerialRobot(calibrated.mdh, robocal.xyzrpy_to_pose(
+        [1200.0, -300.0, 50.0, 0.02, 0.01, 1.5]) @ calibrated.base, calibrated.flange @
+        robocal.xyzrpy_to_pose([5.0, 1.0, 90.0, 0, 0, 0]), calibrated.limits,
+        calibrated.joint_sign, calibrated.name)
+    out = to_urdf(calibrated, template=src, velocity=2.0)
+    q = robocal.sample_joints(nominal, 200, rng=1)
+    assert_fk_close(from_urdf(out).fk(q), calibrated.fk(q), reach(calibrated, q))
+    a, b = ET.fromstring(src), ET.fromstring(out)
+    assert [j.get("name") for j in a.iter("joint")] == [j.get("name") for j in b.iter("joint")]
+    assert [k.get("name") for k in a.iter("link")] == [k.get("name") for k in b.iter("link")]
+    assert b.find("link[@name='link_3']/visual/geometry/mesh").get("filename").endswith("link_3.stl")
+    lim = b.find("joint[@name='joint_a1']/limit")
+    assert lim.get("effort") == "30" and lim.get("velocity") == "2.0"
+    assert b.find("joint[@name='joint_a1']/axis").get("xyz") == "0 0 -1"
+    with pytest.raises(ValueError, match="not the same chain"):
+        to_urdf(robocal.ur10(), template=src)

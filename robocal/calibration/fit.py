@@ -244,6 +244,7 @@ class Solution:
     nfev: int
     history: dict
     pose_cost: np.ndarray      # (N,) squared weighted residual of every pose at the end
+    covariance: np.ndarray = None  # (4n + 12, 4n + 12) of the parameters (zero where not fitted)
 
 
 def _subspace(J: np.ndarray, active: np.ndarray, rtol: float):
@@ -348,13 +349,14 @@ def _solve_in(robot, data, active, start, ridge, max_nfev, tol, sigma_known, mon
     if sigma_known or m - r_dim < MIN_DOF:     # the given sigmas are the floor
         factor = max(factor, 1.0)
     std = np.full(4 * n + 12, np.nan)
+    cov = np.zeros((4 * n + 12, 4 * n + 12))
     if r_dim:
         A = jac(z)
         cov_z = np.linalg.pinv(A.T @ A, rcond=1e-15, hermitian=True)
         cov = basis @ cov_z @ basis.T * factor
         std[active] = np.sqrt(np.maximum(np.diag(cov)[active], 0.0))
     return Solution(state, start, x, active, basis, s, share, std, cost_start, best["cost"],
-                    factor, nfev, hist, pose_cost)
+                    factor, nfev, hist, pose_cost, cov)
 
 
 def _worse(on_worse: str, start: float, end: float, pose_cost) -> None:
@@ -444,7 +446,7 @@ def identified(sol: Solution, ridge: float, fixed=()):
             partners[nm] = tuple(u for u in und if u != nm)
     return IdentifiedParameters(names, int(sol.basis.shape[1]), int(sol.active.sum()),
                                 sol.singular_values, nulls, res, status, float(ridge), partners,
-                                std=sol.std)
+                                std=sol.std, covariance=sol.covariance)
 
 
 # --------------------------------------------------------------------------- ridge by CV

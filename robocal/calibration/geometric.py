@@ -251,6 +251,9 @@ class IdentifiedParameters:
     ridge : float
     std : (4n + 12,) array or None
         Standard deviations of a fit's parameters (rad, mm; NaN where not fitted).
+    covariance : (4n + 12, 4n + 12) array or None
+        Their covariance (rad, mm squared; zero where not fitted), e.g. to carry the
+        base rotation's uncertainty over to roll/pitch/yaw.
     partners : dict name -> tuple of str
         For each "combination" parameter, the parameters sharing its null
         directions (e.g. ``dd2`` with ``dd3``, ``dd4``: parallel joints).
@@ -266,6 +269,7 @@ class IdentifiedParameters:
     ridge: float
     partners: dict = field(default_factory=dict)
     std: np.ndarray = field(default=None, repr=False)
+    covariance: np.ndarray = field(default=None, repr=False)
 
     def table(self) -> str:
         """A markdown table: parameter | data's share (resolution) | status."""

@@ -34,8 +34,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..filecheck import FileFormatError, lines_of, parse_number, read_text
+from ..filecheck import FileFormatError, lines_of, read_text
 from ..kinematics.rotations import rpy_to_rotation
+from .measurements import header_columns, number_cell
 
 ENV_VAR = "ROBOCAL_IPA_DATA"
 REPOSITORY = "https://github.com/christianlandgraf/ipa-robot-accuracy"
@@ -53,6 +54,8 @@ ANGLE_COLUMNS = ("measurement_rx", "measurement_ry", "measurement_rz")
 STD_POSITION_COLUMNS = ("measurement_std_x", "measurement_std_y", "measurement_std_z")
 STD_ANGLE_COLUMNS = ("measurement_std_rx", "measurement_std_ry", "measurement_std_rz")
 TEMPERATURE_COLUMN = "measurement_temperature"
+#: Series whose published file ends with a line break (series A's does not).
+ENDS_WITH_NEWLINE = frozenset("BCD")
 TIME_COLUMN = "Timestamp"
 
 
@@ -155,24 +158,7 @@ def _parse_row(line: str, n_cols: int, lineno: int, file: Path, header) -> list:
     if len(cells) != n_cols:
         raise FileFormatError(file, f"expected {n_cols} ';'-separated cells, found "
                                     f"{len(cells)} (truncated or malformed row)", line=lineno)
-    values = []
-    for name, cell in zip(header, cells):
-        v = parse_number(cell, ",")
-        if v is None:
-            try:
-                bad = not np.isfinite(float(cell.strip().replace(",", ".")))
-            except ValueError:
-                bad = False
-            what = "non-finite value" if bad else "empty cell" if not cell.strip() \
-                else "not a number"
-            raise FileFormatError(file, f"{what}: {cell.strip()!r} (expected a decimal number "
-                                        "with ',' as the decimal mark, like -12,5)",
-                                  line=lineno, column=name)
-        if not np.isfinite(v):
-            raise FileFormatError(file, f"non-finite value {cell.strip()!r}", line=lineno,
-                                  column=name)
-        values.append(v)
-    return values
+    return [number_cell(cell, lineno, name, file, ",") for name, cell in zip(header, cells)]
 
 
 def read_semicolon_csv(file) -> tuple[tuple, np.ndarray]:
@@ -190,7 +176,8 @@ def read_semicolon_csv(file) -> tuple[tuple, np.ndarray]:
     last row with fewer cells, an empty last cell, a fragment that is not a
     number (``-``, ``12,``). A cut at the end of a line, or inside the last
     number so that digits remain (``12,34`` for ``12,345``), leaves a valid
-    file: :func:`load_ipa` compares the row count with the published files.
+    file: :func:`load_ipa` compares the row count with the published files and, for
+    series B-D, refuses a last line without its line break.
     """
     file = Path(file)
     lines = lines_of(read_text(file, "data file"))
@@ -198,14 +185,7 @@ def read_semicolon_csv(file) -> tuple[tuple, np.ndarray]:
         raise FileFormatError(file, "empty file (expected a ';'-separated header row and "
                                     "data rows)", line=1)
     header = tuple(c.strip() for c in lines[0].split(";"))
-    seen = {}
-    for k, name in enumerate(header):
-        if not name:
-            raise FileFormatError(file, f"header column {k + 1} has no name", line=1)
-        if name in seen:
-            raise FileFormatError(file, f"header names column {name!r} twice (columns "
-                                        f"{seen[name] + 1} and {k + 1})", line=1)
-        seen[name] = k
+    header_columns(header, file)
     rows = [_parse_row(line, len(header), k, file, header)
             for k, line in enumerate(lines[1:], start=2) if line.strip()]
     if not rows:
@@ -278,7 +258,8 @@ def load_ipa(path=None, series: str = "C") -> IPAData:
     FileFormatError
         (a ``ValueError``) a malformed or non-finite row, a duplicated or
         missing column, text that is not UTF-8 (names the file, the line and
-        the column; see :func:`read_semicolon_csv`).
+        the column; see :func:`read_semicolon_csv`); for series B-D, a last
+        line without a line break (a copy cut inside its last number).
 
     Warns
     -----
@@ -295,6 +276,16 @@ def load_ipa(path=None, series: str = "C") -> IPAData:
     """
     file = series_file(path, series)
     header, values = read_semicolon_csv(file)
+    _columns(header, values, JOINT_COLUMNS + GOAL_COLUMNS + POSITION_COLUMNS + ANGLE_COLUMNS
+             + (TEMPERATURE_COLUMN, TIME_COLUMN), file)            # a foreign file: say so first
+    if str(series).upper() in ENDS_WITH_NEWLINE:
+        with open(file, "rb") as f:
+            f.seek(-1, os.SEEK_END)
+            if f.read(1) != b"\n":
+                raise FileFormatError(file, "the last line has no line break, as the published "
+                                            f"series {str(series).upper()} has: cut short (inside "
+                                            "its last number?); get the data again",
+                                      line=len(values) + 1)
     published = SERIES_ROWS[str(series).upper()]
     if len(values) != published:
         warnings.warn(f"{file}: {len(values)} data rows, but the published series "

@@ -1,7 +1,12 @@
 """Measurement files: joints and laser-tracker positions as CSV (read, write, check).
 
 Units: joints in the unit the file declares (rad or deg, converted to rad),
-positions in millimetres.
+positions in millimetres. A file may also carry the measured orientation of
+the probe frame in the measuring frame, as three columns whose names state
+the form and the unit: ``roll_deg,pitch_deg,yaw_deg`` (or ``_rad``; fixed
+axes, ``R = Rz(yaw) Ry(pitch) Rx(roll)`` as in URDF) or
+``rotvec_x_deg,rotvec_y_deg,rotvec_z_deg`` (or ``_rad``; a rotation vector,
+axis times angle). The format in full: :mod:`robocal.calibration.persistence`.
 """
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import io as _io
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -19,13 +25,19 @@ from ..kinematics.serial import as_real_array
 UNITS = ("rad", "deg")
 
 
+ORIENTATION = MappingProxyType({"rpy": ("roll", "pitch", "yaw"),
+                                "rotvec": ("rotvec_x", "rotvec_y", "rotvec_z")})
+
+
 @dataclass(frozen=True, eq=False)
 class Measurements:
-    """Measured poses of a robot: q (N, n) rad, measured_position (N, 3) mm, and the file read."""
+    """Measured poses of a robot: q (N, n) rad, measured_position (N, 3) mm, the file read,
+    and the measured orientations (N, 3, 3) when the file has orientation columns."""
 
     q: np.ndarray
     measured_position: np.ndarray
     path: Path | None = None
+    orientation: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.q)
@@ -37,18 +49,24 @@ def _check_unit(unit) -> str:
     return unit
 
 
-def _joint_columns(header, file, lineno) -> list:
-    """Column indices of q1..qn, x, y, z; refuses duplicated, unnamed or skipped columns."""
+def header_columns(header, file, lineno=1) -> dict:
+    """{name: index} of a header row; refuses an unnamed or a duplicated column."""
     seen = {}
     for k, name in enumerate(header):
         if not name:
             raise FileFormatError(file, f"header column {k + 1} has no name (an empty cell "
-                                        "or a trailing comma); name every column", line=lineno)
+                                        "or a trailing separator); name every column", line=lineno)
         if name in seen:
             raise FileFormatError(file, f"header names column {name!r} twice (columns "
                                         f"{seen[name] + 1} and {k + 1}); each name once",
                                   line=lineno)
         seen[name] = k
+    return seen
+
+
+def _joint_columns(header, file, lineno) -> list:
+    """Column indices of q1..qn, x, y, z; refuses duplicated, unnamed or skipped columns."""
+    seen = header_columns(header, file, lineno)
     numbers = []
     for name in header:
         m = re.fullmatch(r"q([0-9]+)", name)
@@ -66,7 +84,28 @@ def _joint_columns(header, file, lineno) -> list:
                 "no joint columns q1..qn" if not numbers else f"no column(s) {missing}")
         raise FileFormatError(file, f"{what}; the header must name joint columns q1..qn "
                                     f"and x, y, z (mm); got {header}", line=lineno)
-    return [seen[f"q{i}"] for i in range(1, n + 1)] + [seen[c] for c in ("x", "y", "z")]
+    return [seen[f"q{i}"] for i in range(1, n + 1)] + [seen[c] for c in ("x", "y", "z")] \
+        + _orientation_columns(seen, file, lineno)
+
+
+def _orientation_columns(seen, file, lineno) -> list:
+    """Indices of the orientation columns (``roll_deg`` ... see the module docstring), or []."""
+    named = {}
+    for name in seen:
+        m = re.fullmatch(r"(roll|pitch|yaw|rotvec_[xyz]|r[xyz])(?:_(rad|deg))?", name)
+        if m:
+            named[m.group(1)] = m.group(2)
+    if not named:
+        return []
+    form = next((f for f, cols in ORIENTATION.items() if set(cols) == set(named)), None)
+    units = set(named.values())
+    if form is None or None in units or len(units) > 1:
+        raise FileFormatError(file, f"orientation columns {sorted(named)}: expected roll_deg, "
+                                    "pitch_deg, yaw_deg or rotvec_x_deg, rotvec_y_deg, "
+                                    "rotvec_z_deg (or all three with _rad): the form and the "
+                                    "unit in the names", line=lineno)
+    unit = units.pop()
+    return [seen[f"{c}_{unit}"] for c in ORIENTATION[form]] + [(form, unit)]
 
 
 def _declared_unit(comments, unit, file):
@@ -78,23 +117,21 @@ def _declared_unit(comments, unit, file):
                       f"(line {lineno})", line=lineno)
 
 
-def _number(cell, lineno, name, file) -> float:
-    v = parse_number(cell)
-    if v is None:
-        try:
-            bad = not np.isfinite(float(cell))
-        except ValueError:
-            bad = False
-        if bad:
-            raise FileFormatError(file, f"non-finite value {cell.strip()!r}", line=lineno,
-                                  column=name)
-        what = "empty cell" if not cell.strip() else f"not a number: {cell.strip()!r}"
-        raise FileFormatError(file, f"{what} (expected a decimal number like -12.5 or 1e-3)",
-                              line=lineno, column=name)
-    if not np.isfinite(v):
-        raise FileFormatError(file, f"non-finite value {cell.strip()!r}", line=lineno,
-                              column=name)
-    return v
+def number_cell(cell, lineno, column, file, decimal=".") -> float:
+    """A cell as a finite float, or :class:`FileFormatError` naming the file, line and column."""
+    v = parse_number(cell, decimal)
+    if v is not None and np.isfinite(v):
+        return v
+    text = cell.strip()
+    try:
+        bad = not np.isfinite(float(text.replace(",", ".") if decimal == "," else text))
+    except ValueError:
+        bad = False
+    what = f"non-finite value {text!r}" if bad else "empty cell" if not text else \
+        f"not a number: {text!r}"
+    like = "-12.5 or 1e-3" if decimal == "." else "-12,5, with ',' as the decimal mark"
+    raise FileFormatError(file, f"{what} (expected a decimal number like {like})", line=lineno,
+                          column=column)
 
 
 MARK = "# robocal measurements"
@@ -164,13 +201,14 @@ def read_measurements(path, unit) -> Measurements:
         cells = _cells(line, lineno, file)
         if header is None:
             header, cols = cells, _joint_columns(cells, file, lineno)
+            form = cols.pop() if isinstance(cols[-1], tuple) else None
             continue
         if len(cells) != len(header):
             raise FileFormatError(file, f"expected {len(header)} comma-separated cells, found "
                                         f"{len(cells)}"
                                         + (" (a row cut short?)" if len(cells) < len(header)
                                            else ""), line=lineno)
-        rows.append([_number(cells[c], lineno, header[c], file) for c in cols])
+        rows.append([number_cell(cells[c], lineno, header[c], file) for c in cols])
         last_data = (lineno, cells)
     if header is None:
         raise FileFormatError(file, "no header rows (expected a header q1..qn,x,y,z and one "
@@ -194,11 +232,19 @@ def read_measurements(path, unit) -> Measurements:
                                     "the first line too)", line=len(lines))
     _declared_unit(comments, unit, file)
     values = np.array(rows)
-    q = values[:, :-3] if unit == "rad" else np.deg2rad(values[:, :-3])
-    return Measurements(q, values[:, -3:], file)
+    k = len(cols) - (3 if form else 0)
+    q = values[:, :k - 3] if unit == "rad" else np.deg2rad(values[:, :k - 3])
+    return Measurements(q, values[:, k - 3:k], file, None if form is None else
+                        _rotations(values[:, k:], *form))
 
 
-def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
+def _rotations(values, form, unit):
+    from scipy.spatial.transform import Rotation
+    a = values if unit == "rad" else np.deg2rad(values)
+    return (Rotation.from_euler("xyz", a) if form == "rpy" else Rotation.from_rotvec(a)).as_matrix()
+
+
+def write_measurements(path, q, measured, unit, overwrite=False, orientation=None) -> Path:
     """Write poses as a measurement CSV (format in the module docstring), atomically.
 
     Parameters
@@ -210,6 +256,8 @@ def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
         Unit the joint columns are written in (q itself is always rad).
     overwrite : bool
         Replace an existing file (default: refuse with ``FileExistsError``).
+    orientation : (N, 3, 3) array, optional
+        Measured orientations, written as ``roll_deg, pitch_deg, yaw_deg``.
 
     Examples
     --------
@@ -232,11 +280,22 @@ def write_measurements(path, q, measured, unit, overwrite=False) -> Path:
         bad = np.flatnonzero(~np.isfinite(x).all(axis=1))
         if bad.size:
             raise ValueError(f"{name}: NaN/inf in rows {bad[:10].tolist()}")
-    joints = q if unit == "rad" else np.rad2deg(q)
+    joints = [q if unit == "rad" else np.rad2deg(q), measured]
+    names = [f"q{i + 1}" for i in range(q.shape[1])] + ["x", "y", "z"]
+    if orientation is not None:
+        from ..kinematics.rotations import rotation_to_rpy
+        R = as_real_array(orientation, "orientation", "rotations (N, 3, 3)")
+        if R.shape != (len(q), 3, 3) or not np.isfinite(R).all():
+            raise ValueError(f"orientation: expected finite rotations of shape ({len(q)}, 3, 3), "
+                             f"got shape {R.shape}")
+        joints.append(np.rad2deg(rotation_to_rpy(R)))
+        names += ["roll_deg", "pitch_deg", "yaw_deg"]
     buf = _io.StringIO()
-    buf.write(f"# robocal measurements: joints in {unit}, positions in mm\n")
-    buf.write(",".join([f"q{i + 1}" for i in range(q.shape[1])] + ["x", "y", "z"]) + "\n")
-    for row in np.hstack([joints, measured]):
+    buf.write(f"# robocal measurements: joints in {unit}, positions in mm"
+              + (", orientation roll, pitch, yaw in deg (R = Rz Ry Rx)\n" if orientation is not
+                 None else "\n"))
+    buf.write(",".join(names) + "\n")
+    for row in np.hstack(joints):
         buf.write(",".join(repr(float(v)) for v in row) + "\n")
     buf.write(f"# end: {len(q)} rows\n")
     return atomic_write(path, buf.getvalue(), overwrite)

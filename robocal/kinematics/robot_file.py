@@ -1,31 +1,12 @@
 """Robot description files: your own arm as a DH table in TOML.
 
-A robot file states the kinematic table, its convention and its units, the
-joint limits and, optionally, the base and flange frames::
-
-    # my_arm.toml -- read with robocal.load_robot("my_arm.toml")
-    name = "KUKA KR 6 R900 sixx"
-    convention = "modified"   # "modified" (Craig): alpha, a, theta, d (alpha, a of the row before)
-                              # "standard" (distal): theta, d, a, alpha
-    length_unit = "mm"        # "mm" or "m": a, d and the frames' translations
-    angle_unit = "deg"        # "deg" or "rad": alpha, theta, limits, rpy
-
-    # one row per joint, base to flange; theta is the offset: angle = sign * q + theta
-    joints = [
-      {alpha =   0, a =   0, theta =   0, d = 400, sign = -1, limits = [-170, 170]},
-      {alpha = -90, a =  25, theta =   0, d =   0, sign =  1, limits = [-190,  45]},
-      {alpha =   0, a = 455, theta = -90, d =   0, sign =  1, limits = [-120, 156]},
-      {alpha = -90, a =  35, theta =   0, d = 420, sign = -1, limits = [-185, 185]},
-      {alpha =  90, a =   0, theta =   0, d =   0, sign =  1, limits = [-120, 120]},
-      {alpha = -90, a =   0, theta =   0, d =  80, sign = -1, limits = [-350, 350]},
-    ]
-
-    [base]                    # world -> frame 0 (optional, default identity)
-    xyz = [0, 0, 0]           # length_unit
-    rpy = [0, 0, 0]           # angle_unit, R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF
-
-    [flange]                  # frame n -> flange (optional): xyz/rpy, or a 4 x 4 matrix
-    matrix = [[0, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]
+A robot file states the kinematic table, its convention (``"modified"``,
+Craig's alpha, a, theta, d, or ``"standard"``, theta, d, a, alpha), its units
+(``length_unit`` "mm" or "m", ``angle_unit`` "deg" or "rad"), one row per joint
+with its ``limits`` and, optionally, a ``[base]`` and a ``[flange]`` frame
+(``xyz`` and ``rpy``, R = Rz(yaw) Ry(pitch) Rx(roll) as in URDF, or a 4 x 4
+``matrix``). ``examples/kr6r900.toml`` is the built-in KR6 written out, with
+every key commented; the how-to page of the book walks through it.
 
 ``sign`` is optional (default +1); a ``[[joints]]`` array of tables works as
 well as the inline rows. A standard-DH table is converted exactly to
@@ -149,6 +130,35 @@ def check_rigid(T, name: str, tol: float = 1e-6) -> np.ndarray:
     return _check_rigid(T, name, tol)
 
 
+#: A robot whose flange gets further than this from its base (mm, on joints spread over the
+#: limits) has its lengths in the wrong unit; so has one that stays closer than
+#: ``MIN_REACH_MM``, or whose joints all move less than ``MIN_SPAN`` (rad) or one joint more
+#: than ``MAX_SPAN`` (rad, four turns).
+MAX_REACH_MM, MIN_REACH_MM = 20_000.0, 10.0
+MIN_SPAN, MAX_SPAN = math.radians(15.0), 8 * math.pi
+
+
+def check_plausible(robot: SerialRobot, label: str) -> SerialRobot:
+    """``robot`` (mm, rad), or ``ValueError`` naming ``label`` when its lengths or limits
+    cannot be those of an arm: a file's unit mistaken (mm for m, deg for rad)."""
+    span = robot.limits[:, 1] - robot.limits[:, 0]
+    q = robot.limits[:, 0] + span * np.random.default_rng(0).random((32, robot.n_joints))
+    reach = float(np.linalg.norm(robot.fk(np.vstack([np.zeros(robot.n_joints), q]))[:, :3, 3]
+                                 - robot.base[:3, 3], axis=1).max())
+    why = (f"the flange would reach {reach / 1000:.4g} m from the base: lengths in mm where "
+           "metres are expected?" if reach > MAX_REACH_MM else
+           f"the flange would stay within {reach:.3g} mm of the base: lengths in metres where "
+           "millimetres are "
+           "expected?" if reach < MIN_REACH_MM and robot.n_joints > 1 else
+           f"joint {int(np.argmax(span)) + 1} would turn {math.degrees(span.max()):.4g} deg: "
+           "limits in degrees where radians are expected?" if span.max() > MAX_SPAN else
+           f"no joint turns more than {math.degrees(span.max()):.3g} deg: limits in radians "
+           "where degrees are expected?" if span.max() < MIN_SPAN else None)
+    if why:
+        raise ValueError(f"{label}: {why} (check the file's units)")
+    return robot
+
+
 def _number(value, where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{where}: expected a finite number, got {value!r}")
@@ -261,16 +271,37 @@ def _robot_of_doc(doc, path, label) -> SerialRobot:
         if not isinstance(doc[key], str) or doc[key] not in choices:
             raise ValueError(f"{label}: {key} = {doc[key]!r}; expected one of {sorted(choices)}")
     angle = ANGLE_UNITS[doc["angle_unit"]]
-    table, limits, signs = _joints_in(doc, label, CONVENTIONS[doc["convention"]],
-                                      doc["angle_unit"])
+    columns = CONVENTIONS[doc["convention"]]
+    table, limits, signs = _joints_in(doc, label, columns, doc["angle_unit"])
+    big = np.abs(np.array(table)[:, [columns.index("alpha"), columns.index("theta")]]) * angle
+    if big.max() > 2 * math.pi + 1e-9:
+        i = int(np.argmax(big.max(axis=1)))
+        raise ValueError(f"{label}: joints[{i}] (joint {i + 1}): an angle beyond one turn "
+                         f"({big.max():.4g} rad)" + (": degrees with angle_unit = 'rad'?"
+                                                     if angle == 1.0 else ""))
     base = _frame_in(doc, "base", label, angle)
     flange = _frame_in(doc, "flange", label, angle)
     try:
-        return robot_from_table(table, doc["convention"], limits, signs, base, flange,
-                                doc.get("name", path.stem), doc["length_unit"],
-                                doc["angle_unit"])
+        robot = robot_from_table(table, doc["convention"], limits, signs, base, flange,
+                                 doc.get("name", path.stem), doc["length_unit"],
+                                 doc["angle_unit"])
     except ValueError as e:
         raise ValueError(f"{label}: {e}") from None
+    return check_plausible(robot, label)
+
+
+def robot_toml(robot: SerialRobot, comment: str = "") -> str:
+    """A robot file (modified DH, mm, rad, base and flange as matrices) that reads back as
+    ``robot``, to rounding of the printed floats (``repr``: exact)."""
+    import json
+    rows = "".join(f"  {{alpha = {al!r}, a = {a!r}, theta = {t!r}, d = {d!r}, sign = {int(s)}, "
+                   f"limits = [{lo!r}, {hi!r}]}},\n" for (al, a, t, d), s, (lo, hi) in
+                   zip(robot.mdh.tolist(), robot.joint_sign, robot.limits.tolist()))
+    frames = "".join(f"\n[{k}]\nmatrix = {np.asarray(T, float).tolist()!r}\n"
+                     for k, T in (("base", robot.base), ("flange", robot.flange)))
+    return (f"# {comment}\n" if comment else "") + (
+        f"name = {json.dumps(robot.name)}\nconvention = \"modified\"\nlength_unit = \"mm\"\n"
+        f"angle_unit = \"rad\"\njoints = [\n{rows}]\n{frames}")
 
 
 def load_robot(spec) -> SerialRobot:
@@ -297,7 +328,7 @@ def load_robot(spec) -> SerialRobot:
     if isinstance(spec, str) and spec in BUILT_IN:
         return BUILT_IN[spec]()
     path = Path(spec)
-    if path.suffix.lower() == ".urdf":
+    if path.suffix.lower() in (".urdf", ".xacro"):
         from .urdf import from_urdf
         return from_urdf(path)
     if path.suffix.lower() == ".toml":

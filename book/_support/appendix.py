@@ -156,7 +156,7 @@ def plot_race(race: dict):
 
     races, methods = race["races"], race["methods"]
     sizes = list(races)
-    fig, axes = plt.subplots(1, len(sizes), figsize=(3.8 * len(sizes) + 1, 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(sizes), figsize=(min(11.0, 3.8 * len(sizes) + 1), 3.6), squeeze=False)
     for ax, n in zip(axes[0], sizes):
         for k, m in enumerate(methods):
             r = races[n][m]

@@ -112,7 +112,7 @@ def plot_curve(c: Fig2Curve, flip_ratio_bound: float | None = None):
     import matplotlib.pyplot as plt
 
     x = np.array([min(w, 1.0) for w in c.widths])
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
     ax = axes[0]
     has_floor = 0.0 in c.scales
     for j, s in enumerate(c.scales):

@@ -170,7 +170,7 @@ def plot_fig7(f7: Fig7Study):
 
     vol, sizes, R = f7.vol, f7.vol.sizes, slice(0, f7.n_draws)
     test, train = f7.study.test_mse, f7.study.train_mse
-    fig, axes = plt.subplots(1, len(vol.volumes), figsize=(3.3 * len(vol.volumes), 4.4), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(vol.volumes), figsize=(min(11.0, 3.3 * len(vol.volumes)), 4.4), sharey=True, squeeze=False)
     for ax, i, v in zip(axes[0], range(len(vol.volumes)), vol.volumes):
         for a in range(f7.n_draws):
             ax.loglog(sizes, test[a, i], color="C0", lw=0.6, alpha=0.35)

@@ -97,7 +97,7 @@ def plot_sweep(runs: dict, sizes, paper_after: dict, lm_after: dict, paper_gener
     """Recorded test error against generation, one panel per size, one line per step; legend outside."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(sizes), figsize=(3.6 * len(sizes) + 1.5, 3.8), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(1, len(sizes), figsize=(min(11.0, 3.6 * len(sizes) + 1.5), 3.8), squeeze=False, sharey=True)
     for ax, n in zip(axes[0], sizes):
         for k, ((m, s), v) in enumerate((key, v) for key, v in runs.items() if key[0] == n):
             h = v["result"].history

@@ -369,7 +369,7 @@ def plot_fig4(fig4: Fig4Study, floors: FloorStudy | None = None):
 
     s = fig4.setup
     shown = lambda v: np.maximum(v, LOW)  # noqa: E731
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(11, 4.2), sharey=True)
     colors = {"linear": "tab:blue", "articulated": "tab:red"}
     for kind in KINDS:
         v, m = fig4.table(kind, "test"), fig4.med(kind, "test")

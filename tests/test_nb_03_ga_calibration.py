@@ -103,7 +103,7 @@ def test_paper_ga_generation_counts(glued, n):
 @pytest.mark.parametrize("n", SIZES)
 def test_robocal_ga_on_the_scaled_robots(glued, n):
     assert glued[f"t1_ga_mse_axis_{n}"] == pytest.approx(glued[f"t1_lm_mse_axis_{n}"], rel=0.05)
-    assert glued[f"t1_ga_stop_{n}"] in ("converged", "generations", "max_seconds", "target")
+    assert glued[f"t1_ga_stop_{n}"] in ("converged", "generations")   # never a clock
     if n > 10:
         assert 1 <= glued[f"t1_ga_generations_to_paper_{n}"] <= glued[f"t1_ga_generations_{n}"]
 
@@ -148,7 +148,7 @@ def test_stop_reasons_are_published(glued):
     stops = {glued[f"ga_stop_{n}"] for n in SIZES}
     assert glued["ga_stops"] == ", ".join(sorted(stops))
     for k in ("decay", "raw", "ident"):
-        assert glued[f"ga_plain_{k}_stop"] in ("converged", "max_seconds", "generations")
+        assert glued[f"ga_plain_{k}_stop"] in ("converged", "generations")
         assert glued[f"ga_plain_{k}_seconds"] > 0
 
 

@@ -45,13 +45,17 @@ def test_optimiser_race(glued):
     assert sizes and all(n in bench.PAPER_TABLE1 for n in sizes)
     for n, target in zip(sizes, targets):
         assert math.isclose(target, 3 * bench.PAPER_TABLE1[n])
-    limit = 1e-9 + glued["race_max_seconds"] * 1.5 + 5      # one generation may overrun
+    # the quick run caps by generations, not seconds: who reaches the target is the same under any load
+    cap = glued["race_max_generations"]
+    assert cap > 0 and glued["race_max_seconds"] == -1.0 and glued["race_cap"] == f"{cap} generations"
     ran = [m for m in bench.RACE_METHODS if f"race_seconds_{m}" in glued]
     assert "ga" in ran and "de" in ran
+    for m in ran:
+        assert all(1 <= g <= cap for g in glued[f"race_generations_{m}"])
     for m in bench.RACE_METHODS:
         times = glued[f"race_time_{m}"]
         assert len(times) == len(sizes)
-        assert all(t == -1.0 or 0 < t < limit for t in times)
+        assert all(t == -1.0 or t > 0 for t in times)
         if m != "ga":
             assert len(glued[f"race_ratio_{m}"]) == len(sizes)
     assert all(t > 0 for t in glued["race_time_ga"])        # the GA reaches Table 1's accuracy

@@ -8,8 +8,10 @@ Examples
 --------
 >>> race_ratio(2.0, 1.0, 15.0), race_ratio(None, 1.0, 15.0), race_ratio(None, None, 15.0)
 (2.0, 15.0, -1.0)
->>> fmt_seconds(None, 15.0)
-'not within 15'
+>>> fmt_seconds(None, "15 s")
+'not within 15 s'
+>>> race_cap(15.0, None), race_cap(None, 300), race_cap(15.0, 300)
+('15 s', '300 generations', '15 s or 300 generations')
 """
 from __future__ import annotations
 
@@ -37,16 +39,26 @@ def verdict(met: bool) -> str:
     return "**met**" if met else "**not met**"
 
 
-def fmt_seconds(t, limit) -> str:
-    """A time to target (s), or ``"not within <limit>"``."""
-    return f"{t:.2f}" if t is not None else f"not within {limit:g}"
+def fmt_seconds(t, cap: str) -> str:
+    """A time to target (s), or ``"not within <cap>"``."""
+    return f"{t:.2f}" if t is not None else f"not within {cap}"
 
 
-def race_ratio(peer, ga, limit) -> float:
-    """Peer time / GA time (> 1: the GA is faster); never reached counts as ``limit``; -1 if neither did."""
+def race_cap(max_seconds, max_generations) -> str:
+    """The race's limit in words: seconds, generations or both."""
+    parts = ([f"{max_seconds:g} s"] if max_seconds is not None else []) + \
+        ([f"{max_generations} generations"] if max_generations is not None else [])
+    return " or ".join(parts)
+
+
+def race_ratio(peer, ga, peer_ran, ga_ran=None) -> float:
+    """Peer time / GA time (> 1: the GA is faster); a method that never reached the target counts
+    as the seconds it ran (``peer_ran``, ``ga_ran``; one limit for both if ``ga_ran`` is None),
+    so the ratio is a bound; -1 if neither did."""
     if ga is None and peer is None:
         return -1.0
-    return (limit if peer is None else peer) / (limit if ga is None else ga)
+    ga_ran = peer_ran if ga_ran is None else ga_ran
+    return (peer_ran if peer is None else peer) / (ga_ran if ga is None else ga)
 
 
 def installed_peers(bench) -> dict:
@@ -107,27 +119,35 @@ def plot_fk(fk: dict):
 
 # --- the optimiser race --------------------------------------------------------------------------
 
-def race_section(bench, sizes, max_seconds: float, rng, progress: bool = True) -> dict:
-    """``bench.optimiser_race`` for every size; times to target, ratios to the GA, the table and verdict."""
+def race_section(bench, sizes, max_seconds, rng, max_generations=None, progress: bool = True) -> dict:
+    """``bench.optimiser_race`` for every size; times to target, ratios to the GA, the table and verdict.
+
+    ``max_seconds`` and ``max_generations`` cap each optimiser (either may be None); a cap of
+    generations gives the same histories, and the same verdict on who reaches the target, under
+    any load; only the seconds differ."""
     from IPython.display import Markdown
 
     items = sizes
     if progress:
         from tqdm.auto import tqdm
         items = tqdm(sizes, desc="race sizes")
-    races = {n: bench.optimiser_race(n, max_seconds=max_seconds, rng=rng, stop_at_target=True) for n in items}
+    races = {n: bench.optimiser_race(n, max_seconds=max_seconds, max_generations=max_generations,
+                                     rng=rng, stop_at_target=True) for n in items}
     methods = [m for m in bench.RACE_METHODS if m in races[sizes[0]]]
     missing = [m for m in bench.RACE_METHODS if m not in methods]
     peers = [m for m in RACE_GOALS if m in methods]
     times = {n: {m: races[n][m].time_to_target for m in methods} for n in sizes}
-    ratios = {n: {m: race_ratio(times[n][m], times[n]["ga"], max_seconds) for m in peers} for n in sizes}
+    ran = {n: {m: float(races[n][m].seconds[-1]) for m in methods} for n in sizes}
+    ratios = {n: {m: race_ratio(times[n][m], times[n]["ga"], ran[n][m], ran[n]["ga"]) for m in peers}
+              for n in sizes}
+    cap = race_cap(max_seconds, max_generations)
     header = ["poses", "target (mm²)", *(f"{NAMES[m]} (s)" for m in methods), *(f"{NAMES[m]} / GA" for m in peers)]
     rows, met = [], []
     for n in sizes:
-        cells = [fmt_seconds(times[n][m], max_seconds) for m in methods]
+        cells = [fmt_seconds(times[n][m], cap) for m in methods]
         for m in peers:
             r, ok = ratios[n][m], bool(RACE_GOALS[m](ratios[n][m]))
-            bound = "≥ " if times[n][m] is None else ""
+            bound = "≥ " if times[n][m] is None else "≤ " if times[n]["ga"] is None else ""
             cells.append(f"{bound}{r:.2f} ({'met' if ok else 'not met'})" if r > 0 else "neither")
             met.append(ok)
         rows.append([n, f"{races[n]['ga'].target:.2e}", *cells])
@@ -136,8 +156,12 @@ def race_section(bench, sizes, max_seconds: float, rng, progress: bool = True) -
     text += "." if all(met) else "; the table says which did not."
     if missing:
         text += f" Not run (peer not installed): {', '.join(missing)}."
-    values = {"race_max_seconds": float(max_seconds), "race_sizes": [int(n) for n in sizes],
+    values = {"race_max_seconds": -1.0 if max_seconds is None else float(max_seconds),
+              "race_max_generations": -1 if max_generations is None else int(max_generations),
+              "race_cap": cap, "race_sizes": [int(n) for n in sizes],
               "race_targets": [float(races[n]["ga"].target) for n in sizes], "race_verdict": Markdown(text)}
+    for m in methods:
+        values[f"race_generations_{m}"] = [len(races[n][m].val_mse) for n in sizes]
     for m in bench.RACE_METHODS:   # -1: not run (peer missing) or never reached the target
         values[f"race_time_{m}"] = [-1.0 if times[n].get(m) is None else float(times[n][m]) for n in sizes]
         if m != "ga":

@@ -65,7 +65,7 @@ argv = st.one_of(
 
 
 @settings(max_examples=150, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(argv)
 def test_the_command_line_never_shows_a_traceback(folder, capsys, args):
     old = os.getcwd()

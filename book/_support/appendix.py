@@ -191,8 +191,8 @@ def plot_race(race: dict):
         ax.set(xscale="log", yscale="log", xlabel="wall seconds (log)", title=f"{n} training poses")
     axes[0][0].set_ylabel("validation MSE (mm², log)")
     h, lab = axes[0][0].get_legend_handles_labels()
-    fig.legend(h, lab, fontsize=11, loc="center left", bbox_to_anchor=(0.99, 0.5))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))   # the legend below the panels: the figure stays 11 in wide
+    fig.legend(h, lab, fontsize=11, loc="lower center", ncol=min(len(lab), 3), frameon=False)
     return fig
 
 

@@ -94,7 +94,7 @@ def sweep_table(runs: dict, sizes, paper_after: dict) -> tuple:
 
 
 def plot_sweep(runs: dict, sizes, paper_after: dict, lm_after: dict, paper_generations: dict):
-    """Recorded test error against generation, one panel per size, one line per step; legend outside."""
+    """Recorded test error against generation, one panel per size, one line per step; the legend below."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(sizes), figsize=(min(11.0, 3.6 * len(sizes) + 1.5), 3.8), squeeze=False, sharey=True)
@@ -108,6 +108,6 @@ def plot_sweep(runs: dict, sizes, paper_after: dict, lm_after: dict, paper_gener
         ax.set(xlabel="generation", xscale="log", title=f"{n} training poses")
     axes[0, 0].set_ylabel("test MSE per axis (mm²), recorded")
     h, lab = axes[0, 0].get_legend_handles_labels()
-    fig.legend(h, lab, fontsize=11, loc="center left", bbox_to_anchor=(0.99, 0.5))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))   # the legend below the panels: the figure stays 11 in wide
+    fig.legend(h, lab, fontsize=11, loc="lower center", ncol=min(len(lab), 3), frameon=False)
     return fig

@@ -6,7 +6,7 @@ glues, and the verdict in words. Timings are shown, never asserted by tests.
 
 Examples
 --------
->>> race_ratio(2.0, 1.0, 15.0), race_ratio(None, 1.0, 15.0), race_ratio(None, None, 15.0)
+>>> race_ratio(2.0, 1.0, 2.0, 1.0), race_ratio(None, 1.0, 15.0, 1.0), race_ratio(None, None, 15.0, 15.0)
 (2.0, 15.0, -1.0)
 >>> fmt_seconds(None, "15 s")
 'not within 15 s'
@@ -51,13 +51,12 @@ def race_cap(max_seconds, max_generations) -> str:
     return " or ".join(parts)
 
 
-def race_ratio(peer, ga, peer_ran, ga_ran=None) -> float:
-    """Peer time / GA time (> 1: the GA is faster); a method that never reached the target counts
-    as the seconds it ran (``peer_ran``, ``ga_ran``; one limit for both if ``ga_ran`` is None),
-    so the ratio is a bound; -1 if neither did."""
+def race_ratio(peer, ga, peer_ran, ga_ran) -> float:
+    """Peer time / GA time to target (> 1: the GA is faster); a method that never reached it
+    counts as the seconds it ran (``peer_ran``, ``ga_ran``), so the ratio is a bound; -1 if
+    neither did."""
     if ga is None and peer is None:
         return -1.0
-    ga_ran = peer_ran if ga_ran is None else ga_ran
     return (peer_ran if peer is None else peer) / (ga_ran if ga is None else ga)
 
 

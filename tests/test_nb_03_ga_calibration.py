@@ -164,3 +164,47 @@ def test_summary_keys_present(glued):
     keys = set(re.findall(r"03_ga_calibration\.ipynb::([A-Za-z0-9_]+)", text))
     assert len(keys) >= 5
     assert sorted(keys - set(glued)) == []
+
+
+# --- the chapter's helpers (book/_support/ga_calibration), without the notebook ------------------
+
+def _chapter_support():
+    import sys
+
+    from nbtools import BOOK
+    sys.path.insert(0, str(BOOK))   # the chapter's kernel starts in book/, where _support lives
+    from _support import ga_calibration
+    return ga_calibration
+
+
+def test_chapter_support_doctests():
+    import doctest
+    result = doctest.testmod(_chapter_support(), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_paper_ga_caps():
+    ch3 = _chapter_support()
+    caps = ch3.paper_ga_caps(None, 2000)
+    assert caps == {n: min(g, 2000) for n, g in paper.TABLE1_GENERATIONS.items()}
+    assert ch3.paper_ga_caps({"10": 7}, 2000) == {10: 7}
+    with pytest.raises(ValueError, match="paper_ga_generations"):
+        ch3.paper_ga_caps({10: 0}, 2000)
+
+
+def test_scale_table_meets_the_paper_before_row():
+    import numpy as np
+
+    import robocal
+    ch3 = _chapter_support()
+    robot = robocal.kr6r900()
+    errors = robocal.random_errors(robot, rng=2020)
+    sets = ch3.scaled_sets(robot, errors, [10], robocal.sample_joints(robot, 20, rng=1), data_seed=7)
+    (header, rows), values = ch3.scale_table(sets)
+    assert len(header) == 2 and [r[0] for r in rows] == list(ch3.SHORT)
+    for key in ch3.SHORT.values():
+        assert values[f"t1_before_{key}_10"] == pytest.approx(paper.TABLE1_BEFORE[10], rel=1e-6)
+    # the same poses for every reading: only the size of the errors differs
+    assert np.array_equal(sets.scaled[ch3.AXIS, 10][0].q, sets.scaled[ch3.RMS, 10][0].q)
+    assert values["t1_scale_rms_10"] > values["t1_scale_axis_10"] > values["t1_scale_pose_10"] > 0
+    assert values["ga_n_test"] == 20

@@ -267,8 +267,7 @@ GLUE_ROLE = re.compile(r"\{glue(?::\w+)?\}`[^`]*`")
 _UNMOVED = {"03_ga_calibration", "04_network_robot", "07_real_ur10", "07b_real_data_studies"}
 #: chapters that still fail each check below, until their code moves into book/_support
 #: (strict: a chapter that comes to pass must leave its set)
-NOT_YET = {"cells": _UNMOVED | {"10_appendix"},   # the appendix: its training-speed cell
-           "glue": _UNMOVED, "code": _UNMOVED}
+NOT_YET = {"cells": _UNMOVED, "glue": _UNMOVED, "code": _UNMOVED}
 
 
 def _as_code(path, check):

@@ -1,4 +1,5 @@
-"""The appendix's measurements: forward kinematics against peers, the optimiser race, user mistakes.
+"""The appendix's measurements: forward kinematics against peers, the optimiser race, compiled
+network training, user mistakes.
 
 Each ``*_section`` runs one measurement through ``benchmarks/benchlib`` and
 returns a dict: what the figure needs, a ``values`` dict of what the page
@@ -12,6 +13,9 @@ Examples
 'not within 15 s'
 >>> race_cap(15.0, None), race_cap(None, 300), race_cap(15.0, 300)
 ('15 s', '300 generations', '15 s or 300 generations')
+>>> speed = {(16, 16): {"sequential": 3.0, "batched": 0.25, "ratio": 12.0, "max_weight_diff": 1e-12}}
+>>> training_table({"speed": speed})[1]
+[['(16, 16)', '3.00', '0.25', '×12.0', '1.0e-12']]
 """
 from __future__ import annotations
 
@@ -192,6 +196,55 @@ def plot_race(race: dict):
     h, lab = axes[0][0].get_legend_handles_labels()
     fig.tight_layout(rect=(0, 0.12, 1, 1))   # the legend below the panels: the figure stays 11 in wide
     fig.legend(h, lab, fontsize=11, loc="lower center", ncol=min(len(lab), 3), frameon=False)
+    return fig
+
+
+# --- training many networks --------------------------------------------------------------------
+
+#: the goal: the compiled population trainer this many times faster than the torch loop
+TRAINING_GOAL = 10
+
+
+def training_section(bench, hidden, members: int, epochs: int, repeats: int, rng) -> dict:
+    """``bench.training_speedup`` per hidden layout: its timings, the glue values and the verdict."""
+    from IPython.display import Markdown
+
+    speed = bench.training_speedup(hidden=tuple(tuple(h) for h in hidden), members=members,
+                                   epochs=epochs, repeats=repeats, rng=rng)
+    parts = [f"×{s['ratio']:.1f} for hidden layers {h}, goal {verdict(s['ratio'] >= TRAINING_GOAL)}"
+             for h, s in speed.items()]
+    text = f"Compiled training on this run{load_note()}: " + "; ".join(parts) + "."
+    values = {"train_hidden": [list(h) for h in speed],
+              "train_sequential_s": [float(s["sequential"]) for s in speed.values()],
+              "train_batched_s": [float(s["batched"]) for s in speed.values()],
+              "train_ratio": [float(s["ratio"]) for s in speed.values()],
+              "train_max_weight_diff": float(max(s["max_weight_diff"] for s in speed.values())),
+              "train_verdict": Markdown(text)}
+    return {"speed": speed, "members": int(members), "epochs": int(epochs), "values": values}
+
+
+def training_table(training: dict) -> tuple:
+    """``(header, rows)``: per hidden layout the two times, their ratio and the weight difference."""
+    rows = [[f"{h}", f"{s['sequential']:.2f}", f"{s['batched']:.2f}", f"×{s['ratio']:.1f}",
+             f"{s['max_weight_diff']:.1e}"] for h, s in training["speed"].items()]
+    return ["hidden layers", "torch, one after another (s)", "compiled population (s)", "ratio",
+            "largest weight difference"], rows
+
+
+def plot_training(training: dict):
+    """Seconds to train the population both ways, one pair of bars per hidden layout."""
+    import matplotlib.pyplot as plt
+
+    speed = training["speed"]
+    fig, ax = plt.subplots(figsize=(7, 2.8))
+    y = np.arange(len(speed))
+    ax.barh(y - 0.2, [s["sequential"] for s in speed.values()], 0.4, label="torch, one after another")
+    ax.barh(y + 0.2, [s["batched"] for s in speed.values()], 0.4, label="compiled population")
+    ax.set_yticks(y, [f"hidden {h}" for h in speed])
+    ax.invert_yaxis()
+    ax.set_xlabel(f"seconds to train {training['members']} networks x {training['epochs']} epochs")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
     return fig
 
 

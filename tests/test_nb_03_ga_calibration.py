@@ -177,12 +177,6 @@ def _chapter_support():
     return ga_calibration
 
 
-def test_chapter_support_doctests():
-    import doctest
-    result = doctest.testmod(_chapter_support(), optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0 and result.failed == 0
-
-
 def test_paper_ga_caps():
     ch3 = _chapter_support()
     caps = ch3.paper_ga_caps(None, 2000)

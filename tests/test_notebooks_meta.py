@@ -155,8 +155,8 @@ def test_table1_keys_of_the_prose_are_glued_from_robocal_paper(name):
 
 # --- book/_support ------------------------------------------------------------------------------
 
-SUPPORT_DOCTESTED = ("glue", "tables", "planar", "kr6", "fig7", "beyond", "appendix", "few_poses", "paper_ga",
-                     "fig2_curve")
+SUPPORT_DOCTESTED = ("glue", "tables", "planar", "kr6", "fig7", "beyond", "appendix", "few_poses", "paper_ga", "ga_calibration",
+                     "fig2_curve", "network_robot")
 
 
 @pytest.mark.parametrize("name", SUPPORT_DOCTESTED)
@@ -264,12 +264,10 @@ WORDS_PER_GLUE = 80
 #: tags that keep a cell's code out of the page entirely (hide-input still shows it on a click)
 REMOVED = {"remove-input", "remove-cell"}
 GLUE_ROLE = re.compile(r"\{glue(?::\w+)?\}`[^`]*`")
-_UNMOVED = {"04_network_robot", "05_ga_networks",
-            "07_real_ur10", "07b_real_data_studies"}
+_UNMOVED = {"07_real_ur10", "07b_real_data_studies"}
 #: chapters that still fail each check below, until their code moves into book/_support
 #: (strict: a chapter that comes to pass must leave its set)
-NOT_YET = {"cells": (_UNMOVED - {"05_ga_networks"}) | {"10_appendix"},   # the appendix: its
-           "glue": _UNMOVED, "code": _UNMOVED - {"05_ga_networks"}}        # training-speed cell
+NOT_YET = {"cells": _UNMOVED, "glue": _UNMOVED, "code": _UNMOVED}
 
 
 def _as_code(path, check):

@@ -33,9 +33,10 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ..filecheck import FileFormatError, lines_of, read_text
-from ..kinematics.rotations import rpy_to_rotation
+from ..kinematics.rotations import xyzrpy_to_pose
 from .measurements import header_columns, number_cell
 
 ENV_VAR = "ROBOCAL_IPA_DATA"
@@ -213,26 +214,19 @@ def _frozen(x):
 def intrinsic_xyz_to_rotation(angles) -> np.ndarray:
     """Intrinsic X-Y-Z angles (..., 3) rad -> ``Rx(a) Ry(b) Rz(c)`` (..., 3, 3).
 
-    Equals the fixed-axes Z-Y-X product read backwards: ``Rx Ry Rz`` is the
-    transpose of ``Rz(-c) Ry(-b) Rx(-a)``.
-
     >>> intrinsic_xyz_to_rotation([0.0, 0.0, np.pi / 2]).round(12) + 0.0
     array([[ 0., -1.,  0.],
            [ 1.,  0.,  0.],
            [ 0.,  0.,  1.]])
     """
     a = np.asarray(angles, dtype=float)
-    return np.swapaxes(rpy_to_rotation(-a), -1, -2)
+    return Rotation.from_euler("XYZ", a.reshape(-1, 3)).as_matrix().reshape(a.shape + (3,))
 
 
 def commanded_pose(goal) -> np.ndarray:
     """The file's goal (x, y, z m, roll, pitch, yaw rad) (..., 6) -> flange poses (..., 4, 4) mm."""
     g = np.asarray(goal, dtype=float)
-    T = np.zeros(g.shape[:-1] + (4, 4))
-    T[..., :3, :3] = rpy_to_rotation(g[..., 3:])
-    T[..., :3, 3] = 1000.0 * g[..., :3]
-    T[..., 3, 3] = 1.0
-    return T
+    return xyzrpy_to_pose(np.concatenate([1000.0 * g[..., :3], g[..., 3:]], axis=-1))
 
 
 def load_ipa(path=None, series: str = "C") -> IPAData:

@@ -14,7 +14,8 @@ from .._validate import check_array
 def rotation_to_rpy(R) -> np.ndarray:
     """Rotations (..., 3, 3) -> (roll, pitch, yaw) (..., 3) rad with R = Rz(yaw) Ry(pitch) Rx(roll).
 
-    At pitch = +-pi/2 (gimbal lock) roll is set to 0 and yaw carries the rotation.
+    Accurate to rounding also near pitch = +-pi/2: yaw from the first column, then
+    roll from what is left after undoing yaw and pitch (at gimbal lock yaw = 0).
 
     >>> rotation_to_rpy(np.eye(3)) + 0.0
     array([0., 0., 0.])
@@ -22,11 +23,9 @@ def rotation_to_rpy(R) -> np.ndarray:
     R = check_array(R, "R", (..., 3, 3), what="rotations")
     c = np.hypot(R[..., 0, 0], R[..., 1, 0])
     pitch = np.arctan2(-R[..., 2, 0], c)
-    lock = c < 1e-12
-    roll = np.where(lock, 0.0, np.arctan2(R[..., 2, 1], R[..., 2, 2]))
-    yaw = np.where(lock, np.arctan2(-R[..., 0, 1], R[..., 1, 1]),
-                   np.arctan2(R[..., 1, 0], R[..., 0, 0]))
-    return np.stack([roll, pitch, yaw], axis=-1)
+    yaw = np.where(c > 1e-300, np.arctan2(R[..., 1, 0], R[..., 0, 0]), 0.0)
+    rest = np.swapaxes(rpy_to_rotation(np.stack([0 * c, pitch, yaw], -1)), -1, -2) @ R  # Rx(roll)
+    return np.stack([np.arctan2(rest[..., 2, 1], rest[..., 1, 1]), pitch, yaw], axis=-1)
 
 
 def rpy_to_rotation(rpy) -> np.ndarray:

@@ -28,7 +28,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .._validate import as_real, check_array
-from .serial import SerialRobot
+from .serial import SerialRobot, mdh_transform
 
 #: Universal Robots' published nominal standard-DH lengths (d1, a2, a3, d4, d5, d6) in mm
 #: ("DH parameters for calculations of kinematics and dynamics", Universal Robots support
@@ -131,12 +131,7 @@ def standard_to_mdh(dh) -> tuple[np.ndarray, np.ndarray]:
     mdh = np.zeros_like(dh)
     mdh[:, 2], mdh[:, 3] = dh[:, 0], dh[:, 1]
     mdh[1:, 0], mdh[1:, 1] = dh[:-1, 3], dh[:-1, 2]
-    a, alpha = dh[-1, 2], dh[-1, 3]
-    flange = np.array([[1.0, 0.0, 0.0, a],
-                       [0.0, np.cos(alpha), -np.sin(alpha), 0.0],
-                       [0.0, np.sin(alpha), np.cos(alpha), 0.0],
-                       [0.0, 0.0, 0.0, 1.0]])
-    return mdh, flange
+    return mdh, mdh_transform(dh[-1, 3], dh[-1, 2], 0.0, 0.0)
 
 
 def read_ur_calibration(path, model: str) -> np.ndarray:

@@ -32,36 +32,13 @@ import numpy as np
 
 from .._validate import as_real
 from ..filecheck import FileFormatError, read_text
-from .rotations import rpy_to_rotation
+from .rotations import rotation_to_rpy, rpy_to_rotation
 from .serial import SerialRobot, mdh_transform
 
 MM_PER_M = 1000.0
 ROOT_LINK, TIP_LINK = "base_link", "tool0"
 CONTINUOUS_LIMIT = 2 * np.pi   # limits given to continuous joints, rad (one turn each way)
 _TOL = 1e-12                   # a link frame within this (relative) counts as an MDH frame
-
-
-# --------------------------------------------------------------------------- rotations
-def _rpy(R) -> tuple:
-    """Rotation (3, 3) -> URDF (roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll).
-
-    Accurate to rounding also near pitch = +-pi/2: yaw from the first column,
-    then roll from what is left after undoing yaw and pitch.
-    """
-    c = math.hypot(R[0, 0], R[1, 0])
-    pitch = math.atan2(-R[2, 0], c)
-    yaw = math.atan2(R[1, 0], R[0, 0]) if c > 1e-300 else 0.0
-    rest = _rot("y", pitch).T @ _rot("z", yaw).T @ R       # = Rx(roll)
-    roll = math.atan2(rest[2, 1], rest[1, 1])
-    return roll, pitch, yaw
-
-
-def _rot(axis: str, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    i, j = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-    return R
 
 
 # --------------------------------------------------------------------------- export
@@ -92,7 +69,7 @@ def _fmt(x: float) -> str:
 
 def _origin(T, indent: str) -> str:
     xyz = " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3])
-    rpy = " ".join(_fmt(v) for v in _rpy(T[:3, :3]))
+    rpy = " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3]))
     return f'{indent}<origin xyz="{xyz}" rpy="{rpy}"/>\n'
 
 
@@ -541,7 +518,7 @@ def _into_template(robot: SerialRobot, template, name, effort, velocity) -> str:
         if j is joints[-1] and j.get("type") == "fixed":
             T = np.linalg.inv(pose @ np.linalg.inv(T)) @ F[-1] @ robot.flange    # the new tip
         origin.set("xyz", " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3]))
-        origin.set("rpy", " ".join(_fmt(v) for v in _rpy(T[:3, :3])))
+        origin.set("rpy", " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3])))
     if joints[-1].get("type") != "fixed":
         raise ValueError(f"template: {label} ends in a moving joint; robocal needs a fixed "
                          "joint to the tool frame (e.g. tool0) to carry the calibrated flange")

@@ -150,8 +150,8 @@ def test_import_ur_reads_the_ros_calibration_yaml(tmp_path, capsys):
     """A ur_calibration file written from a calibrated table (each entry the joint origin
     [Tx(a) Rx(alpha)]_{i-1} [Rz(theta) Tz(d)]_i in URDF form) imports to that table's FK."""
     from robocal.cli import main
-    from robocal.kinematics.ur import read_ur_calibration, standard_dh_transform
     from robocal.kinematics.rotations import rotation_to_rpy as _rpy
+    from robocal.kinematics.ur import read_ur_calibration, standard_dh_transform
     (tmp_path / "calibration.conf").write_text(CONF)
     table = read_ur_calibration(tmp_path / "calibration.conf", "ur10")
     lines = ["kinematics:"]

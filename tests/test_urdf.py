@@ -7,8 +7,8 @@ import pytest
 
 import robocal
 from robocal import from_urdf, to_urdf
-from robocal.kinematics.rotations import rpy_to_rotation as _from_rpy
 from robocal.kinematics.rotations import rotation_to_rpy as _rpy
+from robocal.kinematics.rotations import rpy_to_rotation as _from_rpy
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

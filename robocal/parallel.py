@@ -6,18 +6,12 @@ task order. It relies only on ``executor.submit(fn, *args)`` and
 does a :class:`dask.distributed.Client` (a local cluster or a remote
 scheduler). ``executor=None`` runs the tasks here, one after the other.
 
-Results do not depend on the executor or the scheduling order because nothing
-random is drawn inside a task from shared state: every task carries its own
-seed, drawn up front by :func:`task_seeds` from the caller's ``rng``, and the
-results are collected in the order the tasks were given. On the same library
-versions the numbers are then bitwise those of one process (torch on the CPU
-is deterministic at a fixed thread count, and every task runs with
-``num_threads`` torch threads, 1 by default).
-
-Functions sent to a process pool are pickled by reference, so they must be
-defined at module level (no lambdas, no closures, no functions defined in a
-notebook). A Dask client pickles with ``cloudpickle`` and also sends functions
-defined in a notebook or a script's ``__main__``.
+Every task carries its own seed, drawn up front by :func:`task_seeds` from the
+caller's ``rng``, and results are collected in task order, so the numbers are
+bitwise those of one process on any executor (same library versions; every task
+runs with ``num_threads`` torch threads, 1 by default). A process pool pickles
+functions by reference (module level only); a Dask client also sends notebook
+functions.
 
 Starting a cluster on this machine and pointing the same call at a remote one::
 
@@ -35,6 +29,7 @@ from __future__ import annotations
 
 import threading
 from contextlib import contextmanager
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -44,19 +39,10 @@ __all__ = ["TaskError", "run_tasks", "sweep", "task_seeds"]
 
 
 class TaskError(RuntimeError):
-    """A task of :func:`run_tasks` raised: the message names the task.
+    """A task of :func:`run_tasks` raised: the message names the task, ``__cause__`` is its error.
 
-    The task's own exception is ``__cause__`` (``raise ... from``).
-
-    Attributes
-    ----------
-    index : int
-        Position of the failed task among the tasks given.
-    name : str
-        Its name (``names[index]``, or ``"task <index>"``).
-    results : list
-        Results of the tasks collected before the failure (in task order,
-        ``results[:index]``); nothing computed before the failure is lost.
+    Attributes: ``index`` (position among the tasks), ``name`` and ``results`` (those
+    collected before the failure, ``results[:index]``).
     """
 
     def __init__(self, message, index, name, results):
@@ -65,23 +51,10 @@ class TaskError(RuntimeError):
 
 
 def task_seeds(rng, shape) -> np.ndarray:
-    """One independent integer seed per task, drawn up front from ``rng``.
+    """One independent seed per task, ``default_rng(rng).integers(2**63, size=shape)``.
 
-    ``np.random.default_rng(rng).integers(2**63, size=shape)``: the seeds depend
-    only on ``rng`` and the shape, never on which worker runs which task or when.
+    The seeds depend only on ``rng`` and ``shape`` (int or tuple), never on the worker.
 
-    Parameters
-    ----------
-    rng : seed or numpy Generator
-    shape : int or tuple of int
-        Number (or array shape) of tasks.
-
-    Returns
-    -------
-    ndarray of int64, ``shape``
-
-    Examples
-    --------
     >>> task_seeds(3, 2).tolist() == task_seeds(3, 2).tolist()
     True
     """
@@ -90,8 +63,8 @@ def task_seeds(rng, shape) -> np.ndarray:
     return check_rng(rng).integers(2**63, size=shape)
 
 
-# torch's thread count is process-wide; tasks of a thread pool share the
-# process, so the first task to start sets it and the last to end restores it
+# torch's thread count is process-wide: in a thread pool the first task to start
+# sets it and the last to end restores it
 _threads_lock = threading.Lock()
 _threads_state = {"active": 0, "old": None}
 
@@ -107,14 +80,13 @@ def _torch_threads(n):
         if _threads_state["active"] == 0:
             _threads_state["old"] = torch.get_num_threads()
         _threads_state["active"] += 1
-        if torch.get_num_threads() != int(n):
-            torch.set_num_threads(int(n))
+        torch.set_num_threads(int(n))
     try:
         yield
     finally:
         with _threads_lock:
             _threads_state["active"] -= 1
-            if _threads_state["active"] == 0 and torch.get_num_threads() != _threads_state["old"]:
+            if _threads_state["active"] == 0:
                 torch.set_num_threads(_threads_state["old"])
 
 
@@ -124,22 +96,20 @@ def _call(fn, args, num_threads):
         return fn(*args)
 
 
+class _Here:
+    """``executor=None``: each task runs when its result is asked for, in task order."""
+
+    def submit(self, fn, *args):
+        return SimpleNamespace(result=lambda: fn(*args), cancel=lambda: None)
+
+
 def _check_executor(executor):
-    submit = getattr(executor, "submit", None)
-    if not callable(submit):
+    if not callable(getattr(executor, "submit", None)):
         hint = (" (a map function? pass it as map=, or pass the executor itself)"
                 if callable(executor) else "")
         raise TypeError(f"executor: expected None or an object with a submit(fn, *args) method "
                         f"(a concurrent.futures.Executor or a dask.distributed.Client), got "
                         f"{type(executor).__name__}{hint}")
-
-
-def _fail(exc, i, name, n, results):
-    message = f"{name} (task {i + 1} of {n}) failed: {type(exc).__name__}: {exc}"
-    if "pickle" in f"{type(exc).__name__} {exc}".lower():
-        message += (" -- a process pool pickles the task function by name: define it at module "
-                    "level (no lambda, closure or notebook function), or use a Dask client")
-    return TaskError(message, i, name, results)
 
 
 def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None = 1,
@@ -149,27 +119,18 @@ def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None =
     Parameters
     ----------
     fn : callable
-        Module-level function for a process pool (pickled by reference); a Dask
-        client also takes functions defined in notebooks.
+        Module-level for a process pool; a Dask client also takes notebook functions.
     tasks : sequence of tuple
-        Positional arguments of each call (seeds included: draw them with
-        :func:`task_seeds`, never inside ``fn`` from shared state).
+        Positional arguments of each call (seeds from :func:`task_seeds` included).
     executor : concurrent.futures.Executor, dask.distributed.Client or None
-        Where the tasks run; ``None``: here, one after the other. Only
-        ``executor.submit(fn, *args)`` and ``future.result()`` are used; the
-        executor is not shut down.
+        Only ``submit(fn, *args)`` and ``future.result()`` are used (never shut
+        down); ``None``: here, one after the other.
     names : sequence of str, optional
         A name per task for error messages (default ``"task <i>"``).
     num_threads : int or None
         Torch threads while a task runs (restored after); ``None`` leaves them.
     callback : callable, optional
-        ``callback(index, result)`` for every result, in task order, as it is
-        collected (progress bars).
-
-    Returns
-    -------
-    list
-        ``[fn(*tasks[0]), fn(*tasks[1]), ...]``.
+        ``callback(index, result)`` for every result as it is collected.
 
     Raises
     ------
@@ -178,9 +139,7 @@ def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None =
     ValueError
         A task is not a tuple or list, or ``names`` does not match ``tasks``.
     TaskError
-        A task raised; the message names it, ``__cause__`` is its exception
-        and ``.results`` holds the results collected before it. Tasks not
-        started yet are cancelled.
+        A task raised (tasks not started yet are cancelled).
 
     Examples
     --------
@@ -194,8 +153,9 @@ def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None =
     if not callable(fn):
         raise TypeError(f"fn: expected a function to run, got {type(fn).__name__}")
     num_threads = check_int(num_threads, "num_threads", minimum=1, allow_none=True)
-    if executor is not None:
-        _check_executor(executor)
+    if executor is None:
+        executor = _Here()
+    _check_executor(executor)
     tasks = list(tasks)
     for i, t in enumerate(tasks):
         if not isinstance(t, (tuple, list)):
@@ -205,18 +165,7 @@ def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None =
     names = [f"task {i}" for i in range(n)] if names is None else [str(s) for s in names]
     if len(names) != n:
         raise ValueError(f"names: expected {n} names (one per task), got {len(names)}")
-    results = []
-    if executor is None:
-        for i, args in enumerate(tasks):
-            try:
-                r = _call(fn, tuple(args), num_threads)
-            except Exception as exc:
-                raise _fail(exc, i, names[i], n, results) from exc
-            results.append(r)
-            if callback is not None:
-                callback(i, r)
-        return results
-    futures = []
+    futures, results = [], []
     for i, args in enumerate(tasks):
         try:
             futures.append(executor.submit(_call, fn, tuple(args), num_threads))
@@ -227,13 +176,17 @@ def run_tasks(fn, tasks, executor=None, *, names=None, num_threads: int | None =
                             i, names[i], []) from exc
     for i, fut in enumerate(futures):
         try:
-            r = fut.result()
+            results.append(fut.result())
         except Exception as exc:
             _cancel(futures[i + 1:])
-            raise _fail(exc, i, names[i], n, results) from exc
-        results.append(r)
+            message = f"{names[i]} (task {i + 1} of {n}) failed: {type(exc).__name__}: {exc}"
+            if "pickle" in f"{type(exc).__name__} {exc}".lower():
+                message += (" -- a process pool pickles the task function by name: define it at "
+                            "module level (no lambda, closure or notebook function), or use a "
+                            "Dask client")
+            raise TaskError(message, i, names[i], results) from exc
         if callback is not None:
-            callback(i, r)
+            callback(i, results[-1])
     return results
 
 
@@ -247,29 +200,11 @@ def _cancel(futures) -> None:
 
 def sweep(fn, params, *, args=(), kwargs=None, rng=None, executor=None, names=None,
           num_threads: int | None = 1, callback=None) -> list:
-    """``fn(p, *args, **kwargs)`` for every ``p`` in ``params``: a multi-seed or parameter sweep.
+    """``fn(p, *args, **kwargs)`` for every ``p`` in ``params``, in order: a seed or parameter sweep.
 
-    With ``rng`` given, each call also gets its own seed as ``rng=`` (drawn up
-    front by :func:`task_seeds`, so it does not depend on the executor):
-    ``fn(p, *args, rng=seed_p, **kwargs)``.
-
-    Parameters
-    ----------
-    fn : callable
-        Module-level for a process pool (see :func:`run_tasks`).
-    params : sequence
-        The swept values (seeds, sizes, splits, configurations, ...).
-    args, kwargs : tuple, dict
-        Passed unchanged to every call (the data, say).
-    rng : seed or numpy Generator, optional
-        Seeds the calls, one derived seed each.
-    executor, names, num_threads, callback
-        As in :func:`run_tasks` (default names: ``"params[<i>] = <p>"``).
-
-    Returns
-    -------
-    list
-        One result per value, in the order of ``params``.
+    With ``rng`` given each call also gets its own seed from :func:`task_seeds`:
+    ``fn(p, *args, rng=seed_p, **kwargs)``. ``executor``, ``names`` (default
+    ``"params[<i>] = <p>"``), ``num_threads`` and ``callback`` as in :func:`run_tasks`.
 
     Examples
     --------
@@ -295,9 +230,7 @@ def sweep(fn, params, *, args=(), kwargs=None, rng=None, executor=None, names=No
 
 
 def _sweep_call(fn, p, args, kwargs, seed):
-    if seed is None:
-        return fn(p, *args, **kwargs)
-    return fn(p, *args, rng=seed, **kwargs)
+    return fn(p, *args, **kwargs) if seed is None else fn(p, *args, rng=seed, **kwargs)
 
 
 def _short(value, width: int = 40) -> str:

@@ -1,12 +1,11 @@
-"""Position equations of the paper's two planar robots, and their input checks.
+"""The paper's two planar robots: position equations, robot descriptions, data generators.
 
 Pure functions, one per equation, for the **linear** robot (``N`` prismatic
 links alternating along ``x`` and ``y``, each with a constant position error)
 and the **articulated** robot (``N`` revolute joints, Eq. 1 of the paper, with
 link-length and joint-angle errors, Eqs. 2-3): ideal and measured end points,
-and the base plus every link end for drawing. The robot descriptions and the
-data generators built on them live in :mod:`robocal.kinematics.planar`, which re-exports
-these functions.
+and the base plus every link end for drawing. A network is later asked to learn
+the map from the ideal position to the measured one.
 
 Units: millimetres and radians everywhere; joint arrays are batched ``(..., N)``.
 """
@@ -89,7 +88,10 @@ def linear_ideal_position(d) -> np.ndarray:
     >>> linear_ideal_position([10.0, 20.0, 5.0]).tolist()
     [15.0, 20.0]
     """
-    d = _extensions(d)
+    return _linear(_extensions(d))
+
+
+def _linear(d):
     return np.stack([d[..., 0::2].sum(-1), d[..., 1::2].sum(-1)], axis=-1)
 
 
@@ -113,9 +115,8 @@ def linear_measured_position(d, offsets) -> np.ndarray:
     >>> linear_measured_position([10.0, 20.0], [[0.5, 0.0], [0.0, -1.0]]).tolist()
     [10.5, 19.0]
     """
-    ideal = linear_ideal_position(d)
-    off = _per_link("offsets", offsets, np.shape(d)[-1], 2)
-    return ideal + off.sum(0)
+    d = _extensions(d)
+    return _linear(d) + _per_link("offsets", offsets, d.shape[-1], 2).sum(0)
 
 
 def linear_joint_positions(d, offsets=None) -> np.ndarray:
@@ -176,7 +177,10 @@ def articulated_ideal_position(theta, lengths) -> np.ndarray:
     [100.0, 50.0]
     """
     lengths = _lengths(lengths)
-    theta = _joints("theta", theta, lengths.shape[0])
+    return _articulated(_joints("theta", theta, lengths.shape[0]), lengths)
+
+
+def _articulated(theta, lengths):
     phi = np.cumsum(theta, axis=-1)
     return np.stack([(lengths * np.cos(phi)).sum(-1), (lengths * np.sin(phi)).sum(-1)], -1)
 
@@ -213,8 +217,7 @@ def articulated_measured_position(theta, lengths, dlengths, dtheta) -> np.ndarra
     n = lengths.shape[0]
     dl = _per_link("dlengths", dlengths, n)
     dt = _per_link("dtheta", dtheta, n)
-    theta = _joints("theta", theta, n)
-    return articulated_ideal_position(theta + dt, lengths + dl)
+    return _articulated(_joints("theta", theta, n) + dt, lengths + dl)
 
 
 def articulated_joint_positions(theta, lengths, dlengths=None, dtheta=None) -> np.ndarray:
@@ -252,27 +255,7 @@ def articulated_joint_positions(theta, lengths, dlengths=None, dtheta=None) -> n
     return np.concatenate([base, np.cumsum(steps, axis=-2)], axis=-2)
 
 
-# ---------------------------------------------------------------------- (was robocal/planar.py)
-# Planar robots of the paper's first experiment: linear (prismatic) and articulated.
-#
-# Two toy robots that move a point in the plane, each with an "ideal" model and a
-# "measured" (erroneous) one. A network is later asked to learn the map from the
-# ideal position to the measured one.
-#
-# * The **linear** robot has ``N`` prismatic links; link ``i`` (0-based) slides
-#   along ``x`` when ``i`` is even and along ``y`` when ``i`` is odd, so every new
-#   link is perpendicular to the previous one. Link ``i`` carries a constant
-#   position error ``(dx_i, dy_i)``; the errors of all links add up.
-# * The **articulated** robot has ``N`` revolute joints (Eq. 1 of the paper) with
-#   link-length errors ``dl_i`` and joint-angle errors ``dtheta_j`` (Eqs. 2-3).
-#
-# The position equations themselves are in :mod:`robocal.kinematics.planar`
-# (re-exported here); this module holds the robot descriptions and the data
-# generators.
-#
-# Units: millimetres and radians everywhere; joint arrays are batched ``(..., N)``.
-
-# ---------------------------------------------------------------- validation
+# ---------------------------------------------------------------- robot descriptions
 
 
 def _positive_int(name: str, n) -> int:
@@ -285,9 +268,6 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
-
-
-# ---------------------------------------------------------------- robot descriptions
 
 
 def _ranges(name: str, r, n: int) -> np.ndarray:
@@ -336,11 +316,11 @@ class LinearPlanarRobot:
 
     def ideal(self, d) -> np.ndarray:
         """Ideal end point ``(..., 2)`` mm for extensions ``d`` ``(..., N)`` mm."""
-        return linear_ideal_position(_joints("d", d, self.n_links))
+        return _linear(_joints("d", d, self.n_links))
 
     def measured(self, d) -> np.ndarray:
         """Measured end point ``(..., 2)`` mm (ideal plus summed link errors)."""
-        return linear_measured_position(_joints("d", d, self.n_links), self.offsets)
+        return _linear(_joints("d", d, self.n_links)) + self.offsets.sum(0)
 
     def joint_positions(self, d, measured: bool = False) -> np.ndarray:
         """Base and link ends ``(..., N + 1, 2)`` mm, ideal or with the errors."""
@@ -397,11 +377,12 @@ class ArticulatedPlanarRobot:
 
     def ideal(self, theta) -> np.ndarray:
         """Eq. 1: ideal end point ``(..., 2)`` mm for joint angles ``(..., N)`` rad."""
-        return articulated_ideal_position(theta, self.lengths)
+        return _articulated(_joints("theta", theta, self.n_links), self.lengths)
 
     def measured(self, theta) -> np.ndarray:
         """Eqs. 2-3: measured end point ``(..., 2)`` mm."""
-        return articulated_measured_position(theta, self.lengths, self.dlengths, self.dtheta)
+        return _articulated(_joints("theta", theta, self.n_links) + self.dtheta,
+                            self.lengths + self.dlengths)
 
     def joint_positions(self, theta, measured: bool = False) -> np.ndarray:
         """Base and link ends ``(..., N + 1, 2)`` mm, ideal or with the errors."""
@@ -557,9 +538,8 @@ def articulated_data(n_links: int, n_samples: int, rng=None, *, length=200.0,
     >>> data.joints.shape, float(np.abs(data.error).max()) < 20.0
     ((50, 3), True)
     """
-    n = _positive_int("n_links", n_links)
     rng = check_rng(rng)
-    robot = random_articulated_robot(n, rng, length=length, length_error=length_error,
+    robot = random_articulated_robot(n_links, rng, length=length, length_error=length_error,
                                      angle_error=angle_error, angle_range=angle_range)
     if dlengths is not None or dtheta is not None:
         robot = ArticulatedPlanarRobot(

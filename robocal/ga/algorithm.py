@@ -1,8 +1,7 @@
 """One real-coded genetic algorithm loop (minimisation) and its configurations:
 robocal's GA, the paper's GA and the network search.
 
-:func:`evolve` is the loop. With its defaults it is robocal's GA, *not* the
-paper's algorithm; that loop is ::
+:func:`evolve` is the loop; with its defaults it is robocal's GA, *not* the paper's::
 
     population = initialise()                          # uniform in the bounds
     fitness    = evaluate(population)
@@ -13,44 +12,26 @@ paper's algorithm; that loop is ::
         fitness_children = evaluate(children)
         population = elitism(population, children)     # keep the best
 
-It departs from the pseudocode of Turković, Švaco and Jerbić (2020, Sect. 2)
-in the operator order (recombination before mutation, where the paper
-mutates the selected individuals and then recombines them), in keeping an
-elite, and in its mutation step, which follows the population's spread and
-adapts to the success of the elite. Used for calibration
-(:func:`robocal.calibrate` with ``method="ga"``) it searches, by default,
-Jacobian-whitened identifiable coordinates instead of the 24 table errors,
-which needs the identification Jacobian of the nominal model.
+It departs from the pseudocode of Turković, Švaco and Jerbić (2020, Sect. 2) in
+the operator order (the paper mutates the selected individuals, then recombines
+them), in keeping an elite, and in its mutation step: per gene a multiplier
+times the population's spread, the multiplier growing after a generation whose
+best child beat the best so far and shrinking otherwise. Without this feedback
+the GA stalls far from the optimum on badly conditioned problems such as robot
+calibration, where it searches, by default, Jacobian-whitened identifiable
+coordinates (:func:`robocal.calibrate` with ``method="ga"``).
 
-:func:`evolve_paper` is the paper's GA as literally as its text allows, the
-same loop in another configuration (``order="mutate_first"``, truncation
-selection, uniform crossover, a fixed step, no elite, unbounded genes): the
-genes are the raw unknowns, initialised uniformly in ``[1e-8, 1e-2]``
-(Sect. 3), a population of 30, and per generation selection -> mutation ->
-recombination -> evaluation, the new population replacing the old one
-(:data:`robocal.paper.GA_OPERATOR_ORDER`); no elitism and a fixed mutation
-step, because the paper mentions neither. What the paper leaves open (the
-kinds of selection, crossover and mutation, and their sizes) is a documented
-choice of ours (:data:`PAPER_GA_DEFAULTS`). The network search
-(:func:`robocal.search_networks`) is a third configuration: the paper's order,
-random-reset mutation of categorical genes, niching and restarts.
+:func:`evolve_paper` is the paper's GA as literally as its text allows, the same
+loop in another configuration; what the paper leaves open is a documented choice
+of ours (:data:`PAPER_GA_DEFAULTS`). The network search
+(:func:`robocal.search_networks`) is a third: the paper's order, random-reset
+mutation of categorical genes, niching and restarts.
 
-The operators carry DEAP-like names (``sel_tournament``, ``cx_blend``,
-``cx_sbx``, ``mut_gaussian``) but work on whole populations at once: a
-population is an array ``(pop, genes)`` and ``evaluate`` receives the whole
-array and returns ``(pop,)`` fitness values, so one batched model call (or a
-parallel ``map``, see :func:`mapped`) scores a generation.
-
-In :func:`evolve` the mutation step is tied to the population: per gene it
-is a multiplier times the population's spread (standard deviation), so it
-shrinks as the population converges.  The multiplier adapts to the success
-of the elite: it grows after a generation whose best child beat the best
-individual so far and shrinks otherwise (Rechenberg's 1/5th success rule is
-available too).  Without this feedback (a fixed, decaying step) the GA
-stalls far from the optimum on badly conditioned problems such as robot
-calibration.
-
-Genes are in whatever units ``evaluate`` expects; bounds have the same units.
+The operators carry DEAP-like names (``sel_tournament``, ``cx_blend``, ...) but
+work on whole populations ``(pop, genes)``: ``evaluate`` receives the whole array
+and returns ``(pop,)`` fitness values, so one batched model call (or a parallel
+``map``, see :func:`robocal.ga.mapped`) scores a generation. Genes are in whatever units
+``evaluate`` expects; bounds have the same units.
 """
 from __future__ import annotations
 
@@ -65,12 +46,8 @@ from .. import paper
 from .._validate import check_array, check_choice, check_float, check_int, check_rng
 from .operators import (
     CROSSOVERS,
-    cx_blend,
-    cx_line,
-    cx_sbx,
-    cx_uniform,
+    cx_uniform,  # noqa: F401  (looked up here: tests wrap it)
     init_uniform,
-    mapped,
     mut_correlated,
     mut_gaussian,
     one_fifth_rule,
@@ -80,12 +57,7 @@ from .operators import (
     sel_truncation,
 )
 
-__all__ = [
-    "GAOptions", "GAResult", "evolve", "evolve_paper", "PAPER_GA_DEFAULTS", "mapped",
-    "init_uniform", "sel_tournament", "sel_truncation", "sel_best", "cx_blend", "cx_line",
-    "cx_sbx", "cx_uniform", "mut_gaussian", "mut_correlated", "repair_reflect",
-    "one_fifth_rule",
-]
+__all__ = ["GAOptions", "GAResult", "evolve", "evolve_paper", "PAPER_GA_DEFAULTS"]
 
 
 # --------------------------------------------------------------------------- the loop
@@ -350,7 +322,7 @@ def _check(lower, upper, opts):
     if lower.shape != upper.shape or not np.all(upper > lower):
         raise ValueError("bounds: lower and upper must have the same shape (genes,) "
                          "with upper > lower everywhere")
-    if opts.population < opts.elite + 2 or opts.elite < 0:
+    if opts.population < opts.elite + 2:
         raise ValueError(f"population={opts.population} must be >= elite + 2 "
                          f"(elite={opts.elite})")
     return lower, upper
@@ -575,11 +547,8 @@ def evolve_paper(evaluate, genes, rng=None, generations=1000, population=paper.G
     n_best = population // 2 if n_best is None else check_int(n_best, "n_best", minimum=1)
     if n_best > population:
         raise ValueError(f"n_best: expected 1 <= n_best <= population, got {n_best}")
-    sigma = check_float(sigma, "sigma", minimum=0)
-    mut_prob = check_float(mut_prob, "mut_prob", minimum=0, maximum=1)
-    cx_indpb = check_float(cx_indpb, "cx_indpb", minimum=0, maximum=1)
-    max_seconds = check_float(max_seconds, "max_seconds", minimum=0, strict=True,
-                              allow_none=True, unit="s")
+    sigma = check_float(sigma, "sigma", minimum=0)            # named here: evolve calls them
+    cx_indpb = check_float(cx_indpb, "cx_indpb", minimum=0, maximum=1)   # step and alpha
     low, high = (float(v) for v in init_range)
     if not (np.isfinite(low) and np.isfinite(high) and high > low):
         raise ValueError(f"init_range: expected finite (low, high) with high > low, "

@@ -14,22 +14,8 @@ from .._validate import check_array, check_float, check_int, check_rng
 
 
 def init_uniform(lower, upper, size, rng=None):
-    """Initial population drawn uniformly inside the bounds.
+    """Initial population ``(size, genes)`` drawn uniformly inside the bounds ``lower``, ``upper``.
 
-    Parameters
-    ----------
-    lower, upper : array_like, (genes,)
-        Bounds, same units as the genes.
-    size : int
-        Number of individuals.
-    rng : seed or numpy Generator
-
-    Returns
-    -------
-    ndarray, (size, genes)
-
-    Examples
-    --------
     >>> init_uniform([0, 0], [1, 2], 3, rng=0).shape
     (3, 2)
     """
@@ -105,21 +91,11 @@ def _blend(a, b, gamma):
 
 
 def cx_blend(a, b, alpha=0.5, rng=None):
-    """Blend crossover BLX-alpha, a new mixing weight for every gene.
+    """Blend crossover BLX-alpha of parents ``a``, ``b`` (pairs, genes), a weight per gene.
 
-    Parameters
-    ----------
-    a, b : ndarray, (pairs, genes)
-        Parents.
-    alpha : float
-        Extension of the parents' box on each side (0: stay inside it).
+    ``alpha`` extends the parents' box on each side (0: stay inside it). Returns two
+    children arrays of the parents' shape.
 
-    Returns
-    -------
-    (ndarray, ndarray), each (pairs, genes)
-
-    Examples
-    --------
     >>> c1, c2 = cx_blend(np.zeros((2, 3)), np.ones((2, 3)), rng=0)
     >>> c1.shape
     (2, 3)
@@ -175,20 +151,8 @@ def cx_uniform(a, b, indpb=0.5, rng=None):
 
 
 def mut_gaussian(x, sigma, indpb=1.0, rng=None):
-    """Gaussian mutation: add ``N(0, sigma)`` to each gene with prob. ``indpb``.
-
-    Parameters
-    ----------
-    x : ndarray, (pop, genes)
-    sigma : float or ndarray broadcastable to (pop, genes)
-        Step, in gene units.
-    indpb : float
-        Probability that a gene mutates.
-
-    Returns
-    -------
-    ndarray, (pop, genes), a new array.
-    """
+    """Gaussian mutation: a new ``x`` (pop, genes) with ``N(0, sigma)`` added to each gene
+    with probability ``indpb``; ``sigma`` (gene units) broadcasts to ``x``."""
     rng = check_rng(rng)
     x = np.asarray(x, float)
     if not np.all(np.isfinite(sigma)) or np.any(np.asarray(sigma) < 0):
@@ -198,24 +162,10 @@ def mut_gaussian(x, sigma, indpb=1.0, rng=None):
 
 
 def mut_correlated(x, population, step, rng=None):
-    """Gaussian mutation shaped like the population: ``N(0, step^2 Cov(pop))``.
+    """Gaussian mutation shaped like the population: ``x + N(0, step^2 Cov(population))``.
 
-    The population's own spread (its covariance, sampled through the
-    centred members, never formed) gives the mutation its shape, so steps
-    follow long narrow valleys instead of fighting them.
-
-    Parameters
-    ----------
-    x : ndarray, (k, genes)
-        Individuals to mutate.
-    population : ndarray, (pop, genes)
-        The current population.
-    step : float
-        Step multiplier (adapted by the 1/5th rule).
-
-    Returns
-    -------
-    ndarray, (k, genes)
+    The covariance is sampled through the centred members (never formed), so steps
+    follow long narrow valleys instead of fighting them. ``x`` (k, genes) -> (k, genes).
     """
     rng = check_rng(rng)
     pop = np.asarray(population, float)

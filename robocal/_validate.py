@@ -283,6 +283,14 @@ def check_rigid(T, name: str, tol: float = 1e-6) -> np.ndarray:
 
     Rotation part with ``R^T R = I`` (to ``tol``) and ``det R = +1``, last
     row ``(0, 0, 0, 1)``: ``2 * eye(4)`` (a scaling) is refused.
+
+    >>> check_rigid(np.eye(4), "base").shape
+    (4, 4)
+    >>> try:
+    ...     check_rigid(np.diag([1.0, 1, -1, 1]), "tool")
+    ... except ValueError as e:
+    ...     print(str(e)[-38:])
+    rotation part is a reflection (det -1)
     """
     if isinstance(T, (str, bytes)):
         raise ValueError(f"{name}: expected a rigid transform (4, 4) mm, got text {_show(T)}")

@@ -25,8 +25,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .._validate import as_real
-from .._validate import check_rigid as _check_rigid
+from .._validate import as_real, check_rigid
 from ..filecheck import FileFormatError, read_text
 from .rotations import rpy_to_rotation
 from .serial import SerialRobot, kr6r900
@@ -111,23 +110,6 @@ def _frame_mm(T, length_scale, name) -> np.ndarray:
         raise ValueError(f"{name}: expected a finite 4 x 4 transform, got shape {T.shape}")
     T[:3, 3] *= length_scale
     return check_rigid(T, name)
-
-
-def check_rigid(T, name: str, tol: float = 1e-6) -> np.ndarray:
-    """``T`` as a float (4, 4) rigid transform (mm), or ``ValueError`` naming ``name``.
-
-    A rigid transform has a rotation part with ``R^T R = I`` (to ``tol``) and
-    ``det R = +1``, and a last row ``(0, 0, 0, 1)``.
-
-    >>> check_rigid(np.eye(4), "base").shape
-    (4, 4)
-    >>> try:
-    ...     check_rigid(np.diag([1.0, 1, -1, 1]), "tool")
-    ... except ValueError as e:
-    ...     print(str(e)[-38:])
-    rotation part is a reflection (det -1)
-    """
-    return _check_rigid(T, name, tol)
 
 
 #: A robot whose flange gets further than this from its base (mm, on joints spread over the

@@ -40,17 +40,8 @@ def rad2deg(rad) -> np.ndarray:
     return np.rad2deg(as_real(rad, "rad", "angles in radians"))
 
 
-def as_real_array(x, name: str, expected: str) -> np.ndarray:
-    """``x`` as a float64 array, or ``ValueError`` naming ``name`` and ``expected``.
-
-    The one place array arguments are converted: strings, ragged lists,
-    objects and complex numbers are rejected with the argument's name instead
-    of a bare numpy message (complex values are never silently truncated).
-
-    >>> as_real_array([[1, 2]], "q", "joint values (N, 2) rad").dtype
-    dtype('float64')
-    """
-    return as_real(x, name, expected)
+#: ``x`` as a float64 array, or ``ValueError`` naming the argument (:func:`robocal._validate.as_real`).
+as_real_array = as_real
 
 
 def _bad_rows(x: np.ndarray, lead: int) -> list:
@@ -176,10 +167,12 @@ class SerialRobot:
         >>> bool((r.fk(q, workers=1) == r.fk(q)).all())
         True
         """
-        q = check_joints(q, self.n_joints)
+        q = check_joints(q, self.n_joints)          # checked once: the table is the robot's
         flat = q.reshape(-1, self.n_joints)
-        out = fk_tables(self, self.mdh[None], flat, workers=workers)[0]
-        return out.reshape(q.shape[:-1] + (4, 4))
+        out = chain_population(self.mdh[None], flat, self.joint_sign, self.base, self.flange,
+                               np.empty((1, len(flat), 4, 4)),
+                               check_int(workers, "workers", minimum=1, allow_none=True))
+        return out[0].reshape(q.shape[:-1] + (4, 4))
 
     def with_errors(self, errors) -> "SerialRobot":
         """A new robot whose MDH table is ``mdh + errors``; errors (n, 4) or flat (4n,), rad/mm."""

@@ -45,6 +45,17 @@ def _vector(name: str, value, n: int, unit: str) -> np.ndarray:
     return v
 
 
+def _commands(q, initial):
+    """Joint commands (..., T, n) rad and the initial motion signs (n,), checked."""
+    q = np.asarray(q, dtype=float)
+    if q.ndim < 2 or not np.isfinite(q).all():
+        raise ValueError(f"q: expected finite joint commands (..., T, n) rad, got shape {q.shape}")
+    init = np.broadcast_to(np.asarray(initial, dtype=float), q.shape[-1:])
+    if not np.isin(init, (-1.0, 0.0, 1.0)).all():
+        raise ValueError(f"initial: expected signs -1, 0 or +1, got {initial!r}")
+    return q, init
+
+
 def motion_signs(q, initial=0.0) -> np.ndarray:
     """Sign of each joint's last non-zero motion along a command sequence.
 
@@ -64,12 +75,7 @@ def motion_signs(q, initial=0.0) -> np.ndarray:
     >>> motion_signs(np.array([[0.0], [1.0], [1.0], [0.5]]))[:, 0]
     array([ 0.,  1.,  1., -1.])
     """
-    q = np.asarray(q, dtype=float)
-    if q.ndim < 2 or not np.isfinite(q).all():
-        raise ValueError(f"q: expected finite joint commands (..., T, n) rad, got shape {q.shape}")
-    init = np.broadcast_to(np.asarray(initial, dtype=float), q.shape[-1:])
-    if not np.isin(init, (-1.0, 0.0, 1.0)).all():
-        raise ValueError(f"initial: expected signs -1, 0 or +1, got {initial!r}")
+    q, init = _commands(q, initial)
     step = np.sign(np.diff(q, axis=-2))
     out = np.empty_like(q)
     out[..., 0, :] = init
@@ -132,13 +138,8 @@ def backlash_play(q, backlash, initial=1.0) -> np.ndarray:
     >>> (backlash_play(q, [0.004]) * 1e3).round(3)[:, 0].tolist()
     [-2.0, -2.0, -1.0, 2.0]
     """
-    q = np.asarray(q, dtype=float)
-    if q.ndim < 2 or not np.isfinite(q).all():
-        raise ValueError(f"q: expected finite joint commands (..., T, n) rad, got shape {q.shape}")
+    q, init = _commands(q, initial)
     b = _backlash(backlash, q.shape[-1])
-    init = np.broadcast_to(np.asarray(initial, dtype=float), q.shape[-1:])
-    if not np.isin(init, (-1.0, 0.0, 1.0)).all():
-        raise ValueError(f"initial: expected signs -1, 0 or +1, got {initial!r}")
     step = np.diff(q, axis=-2)
     out = np.empty_like(q)
     out[..., 0, :] = -init * b / 2.0

@@ -182,13 +182,18 @@ def make_dataset(nominal: SerialRobot, true: SerialRobot, n, rng=None,
     if nominal.n_joints != true.n_joints:
         raise ValueError("true: must have as many joints as nominal")
     rng = check_rng(rng)
-    if not (isinstance(n, (list, tuple)) or (isinstance(n, np.ndarray) and n.ndim > 0)):
-        q = sample_joints(nominal, n, rng, box)     # a count (validated there)
-    else:
-        q = check_joints(n, nominal.n_joints, "n")
-        if q.ndim != 2 or len(q) == 0:
-            raise ValueError(f"n: expected a count or joints (N, {nominal.n_joints}) rad, got {q.shape}")
+    q = _poses(nominal, n, rng, box)
     return Dataset(q, nominal.fk(q), measure(true, q, rng, noise))
+
+
+def _poses(nominal, n, rng, box) -> np.ndarray:
+    """``n`` joint vectors sampled inside the limits (or ``box``), or ``n`` itself (N, n) rad."""
+    if not (isinstance(n, (list, tuple)) or (isinstance(n, np.ndarray) and n.ndim > 0)):
+        return sample_joints(nominal, n, rng, box)     # a count (validated there)
+    q = check_joints(n, nominal.n_joints, "n")
+    if q.ndim != 2 or len(q) == 0:
+        raise ValueError(f"n: expected a count or joints (N, {nominal.n_joints}) rad, got {q.shape}")
+    return q
 
 
 def train_test_split(data: Dataset, n_train: int, n_test: int | None = None, rng=None):
@@ -262,29 +267,10 @@ def make_scaled_dataset(nominal: SerialRobot, errors, n, before: float,
     the scale, relative tolerance 1e-12). The *direction* of the error table is
     kept, only its size changes.
 
-    Parameters
-    ----------
-    nominal : SerialRobot
-    errors : (n_joints, 4) array
-        The error table to scale (rad, mm), e.g. from :func:`random_errors`.
-    n : int or (N, n_joints) array
-        Number of poses (or the joints, rad).
-    before : float
-        The wanted before-calibration value, in the unit of ``reading``.
-    reading : str
-        One of :data:`MSE_READINGS`.
-    rng, noise, box
-        As for :func:`make_dataset`.
-
-    Returns
-    -------
-    (Dataset, SerialRobot, float)
-        The data, the true robot and the scale.
-
-    Raises
-    ------
-    ValueError
-        When ``before`` lies below what the noise alone gives, or cannot be reached.
+    ``errors`` (n_joints, 4) rad/mm, e.g. from :func:`random_errors`; ``n``, ``rng``,
+    ``noise`` and ``box`` as for :func:`make_dataset`. Returns ``(data, true robot,
+    scale)``; ``ValueError`` when ``before`` lies below what the noise alone gives or
+    cannot be reached.
 
     >>> from robocal import kr6r900
     >>> r = kr6r900()
@@ -303,10 +289,7 @@ def make_scaled_dataset(nominal: SerialRobot, errors, n, before: float,
         raise ValueError(f"before: expected a value > 0, got {before!r}")
     noise = _scale("noise", noise, "mm")
     rng = check_rng(rng)
-    if not (isinstance(n, (list, tuple)) or (isinstance(n, np.ndarray) and n.ndim > 0)):
-        q = sample_joints(nominal, n, rng, box)
-    else:
-        q = check_joints(n, nominal.n_joints, "n")
+    q = _poses(nominal, n, rng, box)
     ideal = nominal.fk(q)
     shift = rng.normal(scale=noise, size=(len(q), 3)) if noise else np.zeros((len(q), 3))
 

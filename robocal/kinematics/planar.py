@@ -70,21 +70,10 @@ def _lengths(lengths) -> np.ndarray:
 
 
 def linear_ideal_position(d) -> np.ndarray:
-    """Ideal end point of the linear robot.
+    """Ideal end point ``(..., 2)`` mm of the linear robot for extensions ``d`` ``(..., N)`` mm.
 
-    Parameters
-    ----------
-    d : array_like, shape (..., N)
-        Extensions of the prismatic links, mm. Link ``i`` (0-based) moves along
-        ``x`` for even ``i`` and along ``y`` for odd ``i``.
+    Link ``i`` (0-based) moves along ``x`` for even ``i``, along ``y`` for odd ``i``.
 
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        ``(sum of even links, sum of odd links)``, mm.
-
-    Examples
-    --------
     >>> linear_ideal_position([10.0, 20.0, 5.0]).tolist()
     [15.0, 20.0]
     """
@@ -96,22 +85,10 @@ def _linear(d):
 
 
 def linear_measured_position(d, offsets) -> np.ndarray:
-    """Measured end point of the linear robot: ideal plus every link's constant error.
+    """Measured end point ``(..., 2)`` mm: the ideal one plus every link's constant error.
 
-    Parameters
-    ----------
-    d : array_like, shape (..., N)
-        Link extensions, mm.
-    offsets : array_like, shape (N, 2)
-        Constant position error ``(dx_i, dy_i)`` of each link, mm.
+    ``d`` ``(..., N)`` mm; ``offsets`` ``(N, 2)``: the error ``(dx_i, dy_i)`` of each link, mm.
 
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        ``ideal + sum_i offsets_i``, mm.
-
-    Examples
-    --------
     >>> linear_measured_position([10.0, 20.0], [[0.5, 0.0], [0.0, -1.0]]).tolist()
     [10.5, 19.0]
     """
@@ -120,23 +97,11 @@ def linear_measured_position(d, offsets) -> np.ndarray:
 
 
 def linear_joint_positions(d, offsets=None) -> np.ndarray:
-    """Base and the end of every link of the linear robot, for drawing.
+    """Base and the end of every link of the linear robot, ``(..., N + 1, 2)`` mm, for drawing.
 
-    Parameters
-    ----------
-    d : array_like, shape (..., N)
-        Link extensions, mm.
-    offsets : array_like, shape (N, 2), optional
-        Per-link constant errors, mm; the end of link ``i`` is displaced by the
-        sum of the errors of links ``0..i``. ``None`` draws the ideal robot.
+    ``offsets`` ``(N, 2)`` mm, optional: the end of link ``i`` is displaced by the sum
+    of the errors of links ``0..i``; ``None`` draws the ideal robot.
 
-    Returns
-    -------
-    ndarray, shape (..., N + 1, 2)
-        Point 0 is the base (origin), point ``N`` the end point, mm.
-
-    Examples
-    --------
     >>> linear_joint_positions([3.0, 4.0]).tolist()
     [[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]]
     """
@@ -155,24 +120,11 @@ def linear_joint_positions(d, offsets=None) -> np.ndarray:
 
 
 def articulated_ideal_position(theta, lengths) -> np.ndarray:
-    """Eq. 1: ideal end point of the planar articulated robot.
+    """Eq. 1: ideal end point ``(..., 2)`` mm of the planar articulated robot.
 
-    ``x = sum_i l_i cos(sum_{j<=i} theta_j)``, ``y = sum_i l_i sin(sum_{j<=i} theta_j)``.
+    ``x = sum_i l_i cos(sum_{j<=i} theta_j)``, ``y`` the same with ``sin``; ``theta``
+    ``(..., N)`` rad (each relative to the previous link), ``lengths`` ``(N,)`` mm.
 
-    Parameters
-    ----------
-    theta : array_like, shape (..., N)
-        Joint angles, rad (each relative to the previous link).
-    lengths : array_like, shape (N,)
-        Link lengths ``l_i``, mm.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        End point, mm.
-
-    Examples
-    --------
     >>> np.round(articulated_ideal_position([0.0, np.pi / 2], [100.0, 50.0]), 9).tolist()
     [100.0, 50.0]
     """
@@ -186,29 +138,14 @@ def _articulated(theta, lengths):
 
 
 def articulated_measured_position(theta, lengths, dlengths, dtheta) -> np.ndarray:
-    """Eqs. 2-3: measured end point with link-length and joint-angle errors.
+    """Eqs. 2-3: measured end point ``(..., 2)`` mm with link-length and joint-angle errors.
 
-    ``x = sum_i (l_i + dl_i) cos(sum_{j<=i} (theta_j + dtheta_j))`` and the same
-    with ``sin`` for ``y``. The paper prints ``theta_i`` inside the inner sum; the
-    physically meaningful form, used here, sums ``theta_j + dtheta_j`` over
-    ``j <= i`` (every joint error rotates all links after it).
+    ``x = sum_i (l_i + dl_i) cos(sum_{j<=i} (theta_j + dtheta_j))``, ``y`` with ``sin``;
+    ``theta`` ``(..., N)`` rad, ``lengths``, ``dlengths`` ``(N,)`` mm, ``dtheta`` ``(N,)`` rad.
+    The paper prints ``theta_i`` inside the inner sum; the physically meaningful form,
+    used here, sums ``theta_j + dtheta_j`` over ``j <= i`` (every joint error rotates
+    all links after it).
 
-    Parameters
-    ----------
-    theta : array_like, shape (..., N)
-        Commanded joint angles, rad.
-    lengths, dlengths : array_like, shape (N,)
-        Nominal link lengths and their errors, mm.
-    dtheta : array_like, shape (N,)
-        Joint-angle (zero-offset) errors, rad.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        Measured end point, mm.
-
-    Examples
-    --------
     >>> p = articulated_measured_position([0.0], [100.0], [1.0], [np.pi / 2])
     >>> np.round(p, 9).tolist()
     [0.0, 101.0]
@@ -221,24 +158,10 @@ def articulated_measured_position(theta, lengths, dlengths, dtheta) -> np.ndarra
 
 
 def articulated_joint_positions(theta, lengths, dlengths=None, dtheta=None) -> np.ndarray:
-    """Base and the end of every link of the articulated robot, for drawing.
+    """Base and the end of every link ``(..., N + 1, 2)`` mm of the articulated robot, for drawing.
 
-    Parameters
-    ----------
-    theta : array_like, shape (..., N)
-        Joint angles, rad.
-    lengths : array_like, shape (N,)
-        Link lengths, mm.
-    dlengths, dtheta : array_like, shape (N,), optional
-        Errors (mm, rad); ``None`` means zero.
+    ``dlengths`` (mm), ``dtheta`` (rad), each ``(N,)``: errors, ``None`` meaning zero.
 
-    Returns
-    -------
-    ndarray, shape (..., N + 1, 2)
-        Point 0 is the base, point ``N`` the end point (Eq. 1, or Eqs. 2-3), mm.
-
-    Examples
-    --------
     >>> np.round(articulated_joint_positions([0.0, np.pi / 2], [1.0, 1.0]), 9).tolist()
     [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
     """

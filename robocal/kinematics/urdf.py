@@ -460,13 +460,8 @@ def _robot_of_text(text, label, tip, name, details=False):
     scale = max(1.0, max(np.abs(lk[:3, 3]).max() for lk in links), np.abs(pose[:3, 3]).max())
     # frame 0: the parent link of joint 1 if its x line meets axis 1, else one on axis 1
     first = parent_of_first
-    p1, u1 = axes[0]
-    if _meets_next(first, p1, u1, scale):
-        frames = [first]
-    else:
-        z0 = first[:3, 2] if np.linalg.norm(np.cross(first[:3, 2], u1)) <= _TOL else u1
-        o0 = p1 + ((first[:3, 3] - p1) @ u1) * u1
-        frames = [_frame(o0, _unit(z0), _perpendicular(first[:3, 0], _unit(z0), first[:3, 1]))]
+    frames = [first if _meets_next(first, *axes[0], scale) else
+              _mdh_frame(first, *axes[0], None, None, scale)]
     for i in range(n):
         nxt = axes[i + 1] if i + 1 < n else None
         frames.append(_mdh_frame(links[i], *axes[i], nxt, frames[-1], scale))

@@ -61,16 +61,13 @@ def _alternatives(robot, q, measured, unit, robots):
         yield "the joint columns look like radians: --unit rad", robot, np.rad2deg(q), measured
     elif unit == "rad":
         yield "the joint columns look like degrees: --unit deg", robot, np.deg2rad(q), measured
-    for i, j in itertools.combinations(range(n), 2):
-        p = np.arange(n)
-        p[[i, j]] = p[[j, i]]
-        yield (f"joint columns q{i + 1} and q{j + 1} swapped: exchange their names in the "
-               "header", robot, q[:, p], measured)
-    for i, j in itertools.combinations(range(3), 2):
-        p = np.arange(3)
-        p[[i, j]] = p[[j, i]]
-        yield (f"position columns {'xyz'[i]} and {'xyz'[j]} swapped: exchange their names in "
-               "the header", robot, q, measured[:, p])
+    for joints, names in ((True, [f"q{i + 1}" for i in range(n)]), (False, "xyz")):
+        for i, j in itertools.combinations(range(len(names)), 2):
+            p = np.arange(len(names))
+            p[[i, j]] = p[[j, i]]
+            yield (f"{'joint' if joints else 'position'} columns {names[i]} and {names[j]} "
+                   "swapped: exchange their names in the header",
+                   robot, *((q[:, p], measured) if joints else (q, measured[:, p])))
     yield "positions in metres: x, y, z must be millimetres", robot, q, measured * 1000.0
     for name, other in robots.items():
         if other.n_joints == n and other.name != robot.name:

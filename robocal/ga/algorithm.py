@@ -501,26 +501,15 @@ def evolve_paper(evaluate, genes, rng=None, generations=1000, population=paper.G
         ``(pop, genes) -> (pop,)`` fitness, lower is better.
     genes : int
         Number of genes (24 for the KR 6's MDH errors).
-    rng : seed or numpy Generator
-    generations : int
-        ``T`` of the pseudocode: the most generations.
-    population : int
-        Individuals per generation, even (the paper: 30).
-    init_range : (low, high)
-        Uniform initialisation range of every gene (the paper: [1e-8, 1e-2]).
+    generations, population, init_range
+        ``T`` of the pseudocode; individuals per generation, even (the paper: 30);
+        the uniform initialisation range of every gene (the paper: [1e-8, 1e-2]).
     n_best, sigma, mut_prob, cx_indpb
         Operator settings the paper does not give (:data:`PAPER_GA_DEFAULTS`);
         ``n_best`` defaults to half the population.
-    target : float, optional
-        Stop once the best fitness of a generation is <= ``target``.
-    max_seconds : float, optional
-        Stop after this wall-clock time.
-    monitor : callable, optional
-        ``individual (genes,) -> float`` evaluated on the generation's best
-        individual every ``monitor_every`` generations (e.g. a test error).
-    monitor_target : float, optional
-        Stop once a monitored value is <= ``monitor_target`` (to count the
-        generations until, e.g., the test error reaches a given value).
+    target, max_seconds, monitor, monitor_every, monitor_target
+        As for :func:`evolve` (the monitor, e.g. a test error, is evaluated on the
+        generation's best individual).
 
     Returns
     -------

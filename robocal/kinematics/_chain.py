@@ -5,12 +5,9 @@ Internal: :func:`robocal.kinematics.fk_tables` validates its input and calls
 (table, pose) pairs that stay in cache; blocks run on a thread pool, since
 numpy releases the GIL inside its element-wise loops.
 
-The pool belongs to one call: it is started inside :func:`chain_population`
-with at most ``workers`` threads (:func:`pool_size`) and joined before the
-call returns, so no thread outlives the call and nothing is shared between
-calls. The blocks do not depend on the number of threads and each one is
-computed by the same operations wherever it runs, so every ``workers`` value
-gives bitwise the same numbers.
+The pool belongs to one call (at most ``workers`` threads, :func:`pool_size`,
+joined before it returns); the blocks do not depend on the number of threads, so
+every ``workers`` value gives bitwise the same numbers.
 """
 from __future__ import annotations
 

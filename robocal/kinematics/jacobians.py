@@ -41,16 +41,20 @@ def position_jacobian(robot: SerialRobot, q, point=None) -> np.ndarray:
     q = q.reshape(-1, robot.n_joints)
     F = joint_frames(robot, q)  # (N, n+2, 4, 4)
     P = F[:, -1, :3, :3] @ _point(point) + F[:, -1, :3, 3]  # (N, 3)
-    n = robot.n_joints
-    J = np.empty((len(q), 3, n, 4))
+    return np.ascontiguousarray(_mdh_columns(F, P, robot.n_joints)[:, :3])
+
+
+def _mdh_columns(F, P, n) -> np.ndarray:
+    """d(position of P (N, 3), small rotation)/d(MDH entries) (N, 6, 4n) from the frames F."""
+    J = np.zeros((len(P), 6, n, 4))
     for i in range(n):
         x_prev, o_prev = F[:, i, :3, 0], F[:, i, :3, 3]
         z_i, o_i = F[:, i + 1, :3, 2], F[:, i + 1, :3, 3]
-        J[:, :, i, 0] = np.cross(x_prev, P - o_prev)
-        J[:, :, i, 1] = x_prev
-        J[:, :, i, 2] = np.cross(z_i, P - o_i)
-        J[:, :, i, 3] = z_i
-    return J.reshape(len(q), 3, 4 * n)
+        J[:, :3, i, 0], J[:, 3:, i, 0] = np.cross(x_prev, P - o_prev), x_prev
+        J[:, :3, i, 1] = x_prev
+        J[:, :3, i, 2], J[:, 3:, i, 2] = np.cross(z_i, P - o_i), z_i
+        J[:, :3, i, 3] = z_i
+    return J.reshape(len(P), 6, 4 * n)
 
 
 def joint_jacobian(robot: SerialRobot, q) -> np.ndarray:
@@ -103,16 +107,8 @@ def pose_jacobian(robot: SerialRobot, q) -> np.ndarray:
     n = robot.n_joints
     P, R = F[:, -1, :3, 3], F[:, -1, :3, :3]
     J = np.zeros((len(q), 6, 4 * n + 12))
-    for i in range(n):
-        x_prev, o_prev = F[:, i, :3, 0], F[:, i, :3, 3]
-        z_i, o_i = F[:, i + 1, :3, 2], F[:, i + 1, :3, 3]
-        J[:, :3, 4 * i] = np.cross(x_prev, P - o_prev)
-        J[:, 3:, 4 * i] = x_prev
-        J[:, :3, 4 * i + 1] = x_prev
-        J[:, :3, 4 * i + 2] = np.cross(z_i, P - o_i)
-        J[:, 3:, 4 * i + 2] = z_i
-        J[:, :3, 4 * i + 3] = z_i
     k = 4 * n
+    J[:, :, :k] = _mdh_columns(F, P, n)
     J[:, :3, k:k + 3] = -skew(P - robot.base[:3, 3])
     J[:, 3:, k:k + 3] = np.eye(3)
     J[:, :3, k + 3:k + 6] = np.eye(3)

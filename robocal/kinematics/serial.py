@@ -147,21 +147,8 @@ class SerialRobot:
     def fk(self, q, *, workers: int | None = None) -> np.ndarray:
         """Flange poses (Eq. 4) for joint values ``q`` (..., n) rad -> (..., 4, 4) mm.
 
-        Parameters
-        ----------
-        q : (..., n) array
-            Joint values, rad.
-        workers : int or None
-            Threads computing the poses (see :func:`fk_tables`): ``None``
-            up to ``os.cpu_count()``, ``1`` in the calling thread, ``k`` at
-            most ``k``. The poses are bitwise the same for every value.
+        ``workers`` limits the threads as in :func:`fk_tables` (bitwise the same poses).
 
-        Returns
-        -------
-        (..., 4, 4) array of flange poses, mm.
-
-        Examples
-        --------
         >>> r = kr6r900()
         >>> q = np.zeros((2, 6))
         >>> bool((r.fk(q, workers=1) == r.fk(q)).all())

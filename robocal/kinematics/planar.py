@@ -1,12 +1,11 @@
-"""Position equations of the paper's two planar robots, and their input checks.
+"""The paper's two planar robots: position equations, robot descriptions, data generators.
 
 Pure functions, one per equation, for the **linear** robot (``N`` prismatic
 links alternating along ``x`` and ``y``, each with a constant position error)
 and the **articulated** robot (``N`` revolute joints, Eq. 1 of the paper, with
 link-length and joint-angle errors, Eqs. 2-3): ideal and measured end points,
-and the base plus every link end for drawing. The robot descriptions and the
-data generators built on them live in :mod:`robocal.kinematics.planar`, which re-exports
-these functions.
+and the base plus every link end for drawing. A network is later asked to learn
+the map from the ideal position to the measured one.
 
 Units: millimetres and radians everywhere; joint arrays are batched ``(..., N)``.
 """
@@ -71,71 +70,38 @@ def _lengths(lengths) -> np.ndarray:
 
 
 def linear_ideal_position(d) -> np.ndarray:
-    """Ideal end point of the linear robot.
+    """Ideal end point ``(..., 2)`` mm of the linear robot for extensions ``d`` ``(..., N)`` mm.
 
-    Parameters
-    ----------
-    d : array_like, shape (..., N)
-        Extensions of the prismatic links, mm. Link ``i`` (0-based) moves along
-        ``x`` for even ``i`` and along ``y`` for odd ``i``.
+    Link ``i`` (0-based) moves along ``x`` for even ``i``, along ``y`` for odd ``i``.
 
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        ``(sum of even links, sum of odd links)``, mm.
-
-    Examples
-    --------
     >>> linear_ideal_position([10.0, 20.0, 5.0]).tolist()
     [15.0, 20.0]
     """
-    d = _extensions(d)
+    return _linear(_extensions(d))
+
+
+def _linear(d):
     return np.stack([d[..., 0::2].sum(-1), d[..., 1::2].sum(-1)], axis=-1)
 
 
 def linear_measured_position(d, offsets) -> np.ndarray:
-    """Measured end point of the linear robot: ideal plus every link's constant error.
+    """Measured end point ``(..., 2)`` mm: the ideal one plus every link's constant error.
 
-    Parameters
-    ----------
-    d : array_like, shape (..., N)
-        Link extensions, mm.
-    offsets : array_like, shape (N, 2)
-        Constant position error ``(dx_i, dy_i)`` of each link, mm.
+    ``d`` ``(..., N)`` mm; ``offsets`` ``(N, 2)``: the error ``(dx_i, dy_i)`` of each link, mm.
 
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        ``ideal + sum_i offsets_i``, mm.
-
-    Examples
-    --------
     >>> linear_measured_position([10.0, 20.0], [[0.5, 0.0], [0.0, -1.0]]).tolist()
     [10.5, 19.0]
     """
-    ideal = linear_ideal_position(d)
-    off = _per_link("offsets", offsets, np.shape(d)[-1], 2)
-    return ideal + off.sum(0)
+    d = _extensions(d)
+    return _linear(d) + _per_link("offsets", offsets, d.shape[-1], 2).sum(0)
 
 
 def linear_joint_positions(d, offsets=None) -> np.ndarray:
-    """Base and the end of every link of the linear robot, for drawing.
+    """Base and the end of every link of the linear robot, ``(..., N + 1, 2)`` mm, for drawing.
 
-    Parameters
-    ----------
-    d : array_like, shape (..., N)
-        Link extensions, mm.
-    offsets : array_like, shape (N, 2), optional
-        Per-link constant errors, mm; the end of link ``i`` is displaced by the
-        sum of the errors of links ``0..i``. ``None`` draws the ideal robot.
+    ``offsets`` ``(N, 2)`` mm, optional: the end of link ``i`` is displaced by the sum
+    of the errors of links ``0..i``; ``None`` draws the ideal robot.
 
-    Returns
-    -------
-    ndarray, shape (..., N + 1, 2)
-        Point 0 is the base (origin), point ``N`` the end point, mm.
-
-    Examples
-    --------
     >>> linear_joint_positions([3.0, 4.0]).tolist()
     [[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]]
     """
@@ -154,57 +120,32 @@ def linear_joint_positions(d, offsets=None) -> np.ndarray:
 
 
 def articulated_ideal_position(theta, lengths) -> np.ndarray:
-    """Eq. 1: ideal end point of the planar articulated robot.
+    """Eq. 1: ideal end point ``(..., 2)`` mm of the planar articulated robot.
 
-    ``x = sum_i l_i cos(sum_{j<=i} theta_j)``, ``y = sum_i l_i sin(sum_{j<=i} theta_j)``.
+    ``x = sum_i l_i cos(sum_{j<=i} theta_j)``, ``y`` the same with ``sin``; ``theta``
+    ``(..., N)`` rad (each relative to the previous link), ``lengths`` ``(N,)`` mm.
 
-    Parameters
-    ----------
-    theta : array_like, shape (..., N)
-        Joint angles, rad (each relative to the previous link).
-    lengths : array_like, shape (N,)
-        Link lengths ``l_i``, mm.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        End point, mm.
-
-    Examples
-    --------
     >>> np.round(articulated_ideal_position([0.0, np.pi / 2], [100.0, 50.0]), 9).tolist()
     [100.0, 50.0]
     """
     lengths = _lengths(lengths)
-    theta = _joints("theta", theta, lengths.shape[0])
+    return _articulated(_joints("theta", theta, lengths.shape[0]), lengths)
+
+
+def _articulated(theta, lengths):
     phi = np.cumsum(theta, axis=-1)
     return np.stack([(lengths * np.cos(phi)).sum(-1), (lengths * np.sin(phi)).sum(-1)], -1)
 
 
 def articulated_measured_position(theta, lengths, dlengths, dtheta) -> np.ndarray:
-    """Eqs. 2-3: measured end point with link-length and joint-angle errors.
+    """Eqs. 2-3: measured end point ``(..., 2)`` mm with link-length and joint-angle errors.
 
-    ``x = sum_i (l_i + dl_i) cos(sum_{j<=i} (theta_j + dtheta_j))`` and the same
-    with ``sin`` for ``y``. The paper prints ``theta_i`` inside the inner sum; the
-    physically meaningful form, used here, sums ``theta_j + dtheta_j`` over
-    ``j <= i`` (every joint error rotates all links after it).
+    ``x = sum_i (l_i + dl_i) cos(sum_{j<=i} (theta_j + dtheta_j))``, ``y`` with ``sin``;
+    ``theta`` ``(..., N)`` rad, ``lengths``, ``dlengths`` ``(N,)`` mm, ``dtheta`` ``(N,)`` rad.
+    The paper prints ``theta_i`` inside the inner sum; the physically meaningful form,
+    used here, sums ``theta_j + dtheta_j`` over ``j <= i`` (every joint error rotates
+    all links after it).
 
-    Parameters
-    ----------
-    theta : array_like, shape (..., N)
-        Commanded joint angles, rad.
-    lengths, dlengths : array_like, shape (N,)
-        Nominal link lengths and their errors, mm.
-    dtheta : array_like, shape (N,)
-        Joint-angle (zero-offset) errors, rad.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        Measured end point, mm.
-
-    Examples
-    --------
     >>> p = articulated_measured_position([0.0], [100.0], [1.0], [np.pi / 2])
     >>> np.round(p, 9).tolist()
     [0.0, 101.0]
@@ -213,29 +154,14 @@ def articulated_measured_position(theta, lengths, dlengths, dtheta) -> np.ndarra
     n = lengths.shape[0]
     dl = _per_link("dlengths", dlengths, n)
     dt = _per_link("dtheta", dtheta, n)
-    theta = _joints("theta", theta, n)
-    return articulated_ideal_position(theta + dt, lengths + dl)
+    return _articulated(_joints("theta", theta, n) + dt, lengths + dl)
 
 
 def articulated_joint_positions(theta, lengths, dlengths=None, dtheta=None) -> np.ndarray:
-    """Base and the end of every link of the articulated robot, for drawing.
+    """Base and the end of every link ``(..., N + 1, 2)`` mm of the articulated robot, for drawing.
 
-    Parameters
-    ----------
-    theta : array_like, shape (..., N)
-        Joint angles, rad.
-    lengths : array_like, shape (N,)
-        Link lengths, mm.
-    dlengths, dtheta : array_like, shape (N,), optional
-        Errors (mm, rad); ``None`` means zero.
+    ``dlengths`` (mm), ``dtheta`` (rad), each ``(N,)``: errors, ``None`` meaning zero.
 
-    Returns
-    -------
-    ndarray, shape (..., N + 1, 2)
-        Point 0 is the base, point ``N`` the end point (Eq. 1, or Eqs. 2-3), mm.
-
-    Examples
-    --------
     >>> np.round(articulated_joint_positions([0.0, np.pi / 2], [1.0, 1.0]), 9).tolist()
     [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
     """
@@ -252,27 +178,7 @@ def articulated_joint_positions(theta, lengths, dlengths=None, dtheta=None) -> n
     return np.concatenate([base, np.cumsum(steps, axis=-2)], axis=-2)
 
 
-# ---------------------------------------------------------------------- (was robocal/planar.py)
-# Planar robots of the paper's first experiment: linear (prismatic) and articulated.
-#
-# Two toy robots that move a point in the plane, each with an "ideal" model and a
-# "measured" (erroneous) one. A network is later asked to learn the map from the
-# ideal position to the measured one.
-#
-# * The **linear** robot has ``N`` prismatic links; link ``i`` (0-based) slides
-#   along ``x`` when ``i`` is even and along ``y`` when ``i`` is odd, so every new
-#   link is perpendicular to the previous one. Link ``i`` carries a constant
-#   position error ``(dx_i, dy_i)``; the errors of all links add up.
-# * The **articulated** robot has ``N`` revolute joints (Eq. 1 of the paper) with
-#   link-length errors ``dl_i`` and joint-angle errors ``dtheta_j`` (Eqs. 2-3).
-#
-# The position equations themselves are in :mod:`robocal.kinematics.planar`
-# (re-exported here); this module holds the robot descriptions and the data
-# generators.
-#
-# Units: millimetres and radians everywhere; joint arrays are batched ``(..., N)``.
-
-# ---------------------------------------------------------------- validation
+# ---------------------------------------------------------------- robot descriptions
 
 
 def _positive_int(name: str, n) -> int:
@@ -285,9 +191,6 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
-
-
-# ---------------------------------------------------------------- robot descriptions
 
 
 def _ranges(name: str, r, n: int) -> np.ndarray:
@@ -336,11 +239,11 @@ class LinearPlanarRobot:
 
     def ideal(self, d) -> np.ndarray:
         """Ideal end point ``(..., 2)`` mm for extensions ``d`` ``(..., N)`` mm."""
-        return linear_ideal_position(_joints("d", d, self.n_links))
+        return _linear(_joints("d", d, self.n_links))
 
     def measured(self, d) -> np.ndarray:
         """Measured end point ``(..., 2)`` mm (ideal plus summed link errors)."""
-        return linear_measured_position(_joints("d", d, self.n_links), self.offsets)
+        return _linear(_joints("d", d, self.n_links)) + self.offsets.sum(0)
 
     def joint_positions(self, d, measured: bool = False) -> np.ndarray:
         """Base and link ends ``(..., N + 1, 2)`` mm, ideal or with the errors."""
@@ -397,11 +300,12 @@ class ArticulatedPlanarRobot:
 
     def ideal(self, theta) -> np.ndarray:
         """Eq. 1: ideal end point ``(..., 2)`` mm for joint angles ``(..., N)`` rad."""
-        return articulated_ideal_position(theta, self.lengths)
+        return _articulated(_joints("theta", theta, self.n_links), self.lengths)
 
     def measured(self, theta) -> np.ndarray:
         """Eqs. 2-3: measured end point ``(..., 2)`` mm."""
-        return articulated_measured_position(theta, self.lengths, self.dlengths, self.dtheta)
+        return _articulated(_joints("theta", theta, self.n_links) + self.dtheta,
+                            self.lengths + self.dlengths)
 
     def joint_positions(self, theta, measured: bool = False) -> np.ndarray:
         """Base and link ends ``(..., N + 1, 2)`` mm, ideal or with the errors."""
@@ -557,9 +461,8 @@ def articulated_data(n_links: int, n_samples: int, rng=None, *, length=200.0,
     >>> data.joints.shape, float(np.abs(data.error).max()) < 20.0
     ((50, 3), True)
     """
-    n = _positive_int("n_links", n_links)
     rng = check_rng(rng)
-    robot = random_articulated_robot(n, rng, length=length, length_error=length_error,
+    robot = random_articulated_robot(n_links, rng, length=length, length_error=length_error,
                                      angle_error=angle_error, angle_range=angle_range)
     if dlengths is not None or dtheta is not None:
         robot = ArticulatedPlanarRobot(

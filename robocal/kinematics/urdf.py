@@ -32,36 +32,13 @@ import numpy as np
 
 from .._validate import as_real
 from ..filecheck import FileFormatError, read_text
-from .rotations import rpy_to_rotation
+from .rotations import rotation_to_rpy, rpy_to_rotation
 from .serial import SerialRobot, mdh_transform
 
 MM_PER_M = 1000.0
 ROOT_LINK, TIP_LINK = "base_link", "tool0"
 CONTINUOUS_LIMIT = 2 * np.pi   # limits given to continuous joints, rad (one turn each way)
 _TOL = 1e-12                   # a link frame within this (relative) counts as an MDH frame
-
-
-# --------------------------------------------------------------------------- rotations
-def _rpy(R) -> tuple:
-    """Rotation (3, 3) -> URDF (roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll).
-
-    Accurate to rounding also near pitch = +-pi/2: yaw from the first column,
-    then roll from what is left after undoing yaw and pitch.
-    """
-    c = math.hypot(R[0, 0], R[1, 0])
-    pitch = math.atan2(-R[2, 0], c)
-    yaw = math.atan2(R[1, 0], R[0, 0]) if c > 1e-300 else 0.0
-    rest = _rot("y", pitch).T @ _rot("z", yaw).T @ R       # = Rx(roll)
-    roll = math.atan2(rest[2, 1], rest[1, 1])
-    return roll, pitch, yaw
-
-
-def _rot(axis: str, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    i, j = {"x": (1, 2), "y": (2, 0), "z": (0, 1)}[axis]
-    R = np.eye(3)
-    R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
-    return R
 
 
 # --------------------------------------------------------------------------- export
@@ -92,7 +69,7 @@ def _fmt(x: float) -> str:
 
 def _origin(T, indent: str) -> str:
     xyz = " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3])
-    rpy = " ".join(_fmt(v) for v in _rpy(T[:3, :3]))
+    rpy = " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3]))
     return f'{indent}<origin xyz="{xyz}" rpy="{rpy}"/>\n'
 
 
@@ -483,13 +460,8 @@ def _robot_of_text(text, label, tip, name, details=False):
     scale = max(1.0, max(np.abs(lk[:3, 3]).max() for lk in links), np.abs(pose[:3, 3]).max())
     # frame 0: the parent link of joint 1 if its x line meets axis 1, else one on axis 1
     first = parent_of_first
-    p1, u1 = axes[0]
-    if _meets_next(first, p1, u1, scale):
-        frames = [first]
-    else:
-        z0 = first[:3, 2] if np.linalg.norm(np.cross(first[:3, 2], u1)) <= _TOL else u1
-        o0 = p1 + ((first[:3, 3] - p1) @ u1) * u1
-        frames = [_frame(o0, _unit(z0), _perpendicular(first[:3, 0], _unit(z0), first[:3, 1]))]
+    frames = [first if _meets_next(first, *axes[0], scale) else
+              _mdh_frame(first, *axes[0], None, None, scale)]
     for i in range(n):
         nxt = axes[i + 1] if i + 1 < n else None
         frames.append(_mdh_frame(links[i], *axes[i], nxt, frames[-1], scale))
@@ -541,7 +513,7 @@ def _into_template(robot: SerialRobot, template, name, effort, velocity) -> str:
         if j is joints[-1] and j.get("type") == "fixed":
             T = np.linalg.inv(pose @ np.linalg.inv(T)) @ F[-1] @ robot.flange    # the new tip
         origin.set("xyz", " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3]))
-        origin.set("rpy", " ".join(_fmt(v) for v in _rpy(T[:3, :3])))
+        origin.set("rpy", " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3])))
     if joints[-1].get("type") != "fixed":
         raise ValueError(f"template: {label} ends in a moving joint; robocal needs a fixed "
                          "joint to the tool frame (e.g. tool0) to carry the calibrated flange")

@@ -49,6 +49,17 @@ def compiled(config: N.NetworkConfig) -> bool:
 
 
 @numba.njit(**JIT)
+def _log1p(x):
+    """``log(1 + x)`` for ``x >= 0`` within a few units in the last place: ``log(u)``
+    of the rounded ``u = 1 + x``, scaled by ``x / (u - 1)`` for the rounding of
+    ``u``. Half the time of libm's ``log1p``, which dominates a softplus network."""
+    u = 1.0 + x
+    if u == 1.0:
+        return x
+    return math.log(u) * (x / (u - 1.0))
+
+
+@numba.njit(**JIT)
 def _act(code, z):
     if code == 1:          # one exp instead of libm's tanh (3x slower), within 1e-16 of it
         if z > 20.0 or z < -20.0:
@@ -61,7 +72,7 @@ def _act(code, z):
     if code == 4:
         return z if z > 0.0 else math.exp(z) - 1.0
     if code == 5:
-        return z if z > 20.0 else math.log1p(math.exp(z))
+        return z if z > 20.0 else _log1p(math.exp(z))
     return z
 
 
@@ -85,38 +96,112 @@ def _dact(code, z, a):
 
 
 @numba.njit(**JIT)
+def _act_der(code, z):
+    """``_act(code, z)`` and ``_dact(code, z, a)`` at once, an exp computed once."""
+    if code == 1 or code == 3:
+        a = _act(code, z)
+        return a, (1.0 - a * a if code == 1 else (1.0 - a) * a)
+    if code == 2:
+        return (z, 1.0) if z > 0.0 else (0.0, 0.0)
+    if code == 4:
+        if z > 0.0:
+            return z, 1.0
+        e = math.exp(z)
+        return e - 1.0, e
+    if code == 5:
+        if z > 20.0:
+            return z, 1.0
+        e = math.exp(z)
+        return _log1p(e), e / (e + 1.0)
+    return z, 1.0
+
+
+@numba.njit(**JIT)
 def _layer(buf, offs, lay, n, width):
     """Layer ``lay``'s (n, width) block of a flat buffer (C-contiguous)."""
     return buf[offs[lay]:offs[lay] + n * width].reshape(n, width)
 
 
 @numba.njit(**JIT)
-def _forward(p, sizes, woffs, aoffs, acts, x, rows, pre, out):
-    """Layer outputs of ``x[rows]`` into ``out`` (pre-activations into ``pre``), one
-    (n, width) block per layer; a layer's weights are stored (in, out) row-major, then its bias."""
-    n = rows.shape[0]
-    x0 = _layer(out, aoffs, 0, n, sizes[0])
-    for r in range(n):
-        x0[r] = x[rows[r]]
-    for lay in range(sizes.shape[0] - 1):
-        a, b, w0 = sizes[lay], sizes[lay + 1], woffs[lay]
-        z = _layer(pre, aoffs, lay + 1, n, b)
-        o = _layer(out, aoffs, lay + 1, n, b)
-        np.dot(_layer(out, aoffs, lay, n, a), p[w0:w0 + a * b].reshape(a, b), z)
-        bias = p[w0 + a * b:w0 + a * b + b]
-        for r in range(n):
-            for j in range(b):
-                z[r, j] += bias[j]
-                o[r, j] = _act(acts[lay], z[r, j])
+def _gemm(a, b, c, trans_a):
+    """``c = a @ b`` (``a.T @ b`` with ``trans_a``), every element summed over the inner
+    index in order. Four inner indices per pass over a row of ``c`` (the row stays
+    in cache, the loop over its columns vectorises); on these small matrices as
+    fast as a BLAS call, and without its threads, which oversubscribe the cores
+    when two trainer threads call it."""
+    m, n = c.shape
+    inner = a.shape[0] if trans_a else a.shape[1]
+    for i in range(m):
+        for j in range(n):
+            c[i, j] = 0.0
+        k = 0
+        while k + 4 <= inner:
+            if trans_a:
+                a0, a1, a2, a3 = a[k, i], a[k + 1, i], a[k + 2, i], a[k + 3, i]
+            else:
+                a0, a1, a2, a3 = a[i, k], a[i, k + 1], a[i, k + 2], a[i, k + 3]
+            for j in range(n):
+                c[i, j] = (((c[i, j] + a0 * b[k, j]) + a1 * b[k + 1, j]) + a2 * b[k + 2, j]) \
+                    + a3 * b[k + 3, j]
+            k += 4
+        while k < inner:
+            a0 = a[k, i] if trans_a else a[i, k]
+            for j in range(n):
+                c[i, j] += a0 * b[k, j]
+            k += 1
 
 
 @numba.njit(**JIT)
-def _mse(p, sizes, woffs, aoffs, acts, x, y, rows, pre, out, yscale, ylow, fr0, data_units):
+def _matmul(a, b, c):
+    """``c = a @ b``: :func:`_gemm` on small products, BLAS on larger ones in blocks of
+    rows small enough that OpenBLAS runs each on the calling thread (rows are
+    independent, so the blocks give the numbers of one call)."""
+    m, inner, n = a.shape[0], a.shape[1], b.shape[1]
+    if m * inner * n < 32768:
+        _gemm(a, b, c, False)
+        return
+    step = max(1, 131072 // (inner * n))
+    for r0 in range(0, m, step):
+        r1 = min(m, r0 + step)
+        np.dot(a[r0:r1], b, c[r0:r1])
+
+
+@numba.njit(**JIT)
+def _forward(p, sizes, woffs, aoffs, acts, x, rows, der, out, train):
+    """Layer outputs of ``x[rows]`` into ``out``, one (n, width) block per layer; with
+    ``train`` each output's activation derivative (as torch's backward computes it)
+    into ``der``. A layer's weights are stored (in, out) row-major, then its bias.
+    The products are plain loops (a row of outputs at a time, the inner loop over
+    the outputs, which vectorises): on these widths they beat a BLAS call."""
+    n = rows.shape[0]
+    x0 = _layer(out, aoffs, 0, n, sizes[0])
+    for r in range(n):
+        for k in range(sizes[0]):
+            x0[r, k] = x[rows[r], k]
+    for lay in range(sizes.shape[0] - 1):
+        a, b, w0, code = sizes[lay], sizes[lay + 1], woffs[lay], acts[lay]
+        xin = _layer(out, aoffs, lay, n, a)
+        o = _layer(out, aoffs, lay + 1, n, b)
+        dz = _layer(der, aoffs, lay + 1, n, b)
+        w = p[w0:w0 + a * b].reshape(a, b)
+        bias = p[w0 + a * b:w0 + a * b + b]
+        _matmul(xin, w, o)
+        for r in range(n):
+            for j in range(b):
+                z = o[r, j] + bias[j]
+                if train:
+                    o[r, j], dz[r, j] = _act_der(code, z)
+                else:
+                    o[r, j] = _act(code, z)
+
+
+@numba.njit(**JIT)
+def _mse(p, sizes, woffs, aoffs, acts, x, y, rows, der, out, yscale, ylow, fr0, data_units):
     """Mean squared error per coordinate (mm^2) of ``rows``; NaN for no rows."""
     n, L, d = rows.shape[0], sizes.shape[0] - 1, sizes[-1]
     if n == 0:
         return np.nan
-    _forward(p, sizes, woffs, aoffs, acts, x, rows, pre, out)
+    _forward(p, sizes, woffs, aoffs, acts, x, rows, der, out, False)
     o = _layer(out, aoffs, L, n, d)
     s = 0.0
     for r in range(n):
@@ -130,13 +215,13 @@ def _mse(p, sizes, woffs, aoffs, acts, x, y, rows, pre, out, yscale, ylow, fr0, 
 
 
 @numba.njit(**JIT)
-def _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, rows, pre, out,
+def _step(p, g, m, v, wt, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, rows, der, out,
           delta, prev):
     """One mini-batch: forward, loss, backward into ``g``, optimizer update. Returns the loss."""
     n, L = rows.shape[0], sizes.shape[0] - 1
     d = sizes[L]
-    _forward(p, sizes, woffs, aoffs, acts, xz, rows, pre, out)
-    o, z = _layer(out, aoffs, L, n, d), _layer(pre, aoffs, L, n, d)
+    _forward(p, sizes, woffs, aoffs, acts, xz, rows, der, out, True)
+    o, dz = _layer(out, aoffs, L, n, d), _layer(der, aoffs, L, n, d)
     dl = delta[:n * d].reshape(n, d)
     total, scale = 0.0, 1.0 / (n * d)
     for r in range(n):
@@ -154,24 +239,31 @@ def _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, rows,
             else:
                 total += abs(e) - 0.5
                 gr = (1.0 if e > 0 else -1.0) * scale
-            dl[r, j] = gr * _dact(acts[L - 1], z[r, j], o[r, j])
+            dl[r, j] = gr * dz[r, j]
     for lay in range(L - 1, -1, -1):
         a, b, w0 = sizes[lay], sizes[lay + 1], woffs[lay]
         dl = delta[:n * b].reshape(n, b)
         xin = _layer(out, aoffs, lay, n, a)
-        np.dot(xin.T, dl, g[w0:w0 + a * b].reshape(a, b))
+        gw = g[w0:w0 + a * b].reshape(a, b)
         gb = g[w0 + a * b:w0 + a * b + b]
-        gb[:] = 0.0
+        _gemm(xin, dl, gw, True)
+        for j in range(b):
+            gb[j] = 0.0
         for r in range(n):
             for j in range(b):
                 gb[j] += dl[r, j]
-        if lay > 0:
+        if lay > 0:                              # prev = (dl @ w.T) * act'(layer input)
+            w = p[w0:w0 + a * b].reshape(a, b)
+            wtl = wt[:a * b].reshape(b, a)
+            for k in range(a):
+                for j in range(b):
+                    wtl[j, k] = w[k, j]
             pv = prev[:n * a].reshape(n, a)
-            np.dot(dl, p[w0:w0 + a * b].reshape(a, b).T, pv)
-            zi = _layer(pre, aoffs, lay, n, a)
+            dzi = _layer(der, aoffs, lay, n, a)
+            _matmul(dl, wtl, pv)
             for r in range(n):
                 for k in range(a):
-                    pv[r, k] *= _dact(acts[lay - 1], zi[r, k], xin[r, k])
+                    pv[r, k] *= dzi[r, k]
             delta[:n * a] = prev[:n * a]
     if opt == 0:                                   # SGD
         for i in range(p.shape[0]):
@@ -184,9 +276,10 @@ def _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, rows,
         bc1 = 1.0 - 0.9 ** t
         bc2 = math.sqrt(1.0 - 0.999 ** t)
         step = lr / bc1
-        for i in range(p.shape[0]):
-            if opt == 2:
+        if opt == 2:
+            for i in range(p.shape[0]):
                 p[i] = p[i] - lr * 0.01 * p[i]
+        for i in range(p.shape[0]):
             m[i] = m[i] + (g[i] - m[i]) * (1.0 - 0.9)
             v[i] = v[i] * 0.999 + g[i] * g[i] * (1.0 - 0.999)
             p[i] = p[i] - step * m[i] / (math.sqrt(v[i]) / bc2 + 1e-8)
@@ -209,31 +302,36 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
         aoffs[lay] = aoffs[lay - 1] + rows_max * sizes[lay - 1]
         if lay < L:
             woffs[lay] = woffs[lay - 1] + sizes[lay - 1] * sizes[lay] + sizes[lay]
-    pre, out = np.zeros(aoffs[L] + rows_max * sizes[L]), np.zeros(aoffs[L] + rows_max * sizes[L])
+    der, out = np.zeros(aoffs[L] + rows_max * sizes[L]), np.zeros(aoffs[L] + rows_max * sizes[L])
     delta, prev = np.zeros(batch * sizes.max()), np.zeros(batch * sizes.max())
+    wt = np.zeros(sizes.max() * sizes.max())
     g, m, v = np.zeros_like(p), np.zeros_like(p), np.zeros_like(p)
     best_p = p.copy()
     vrows = np.arange(xv.shape[0])
+    order = np.zeros(fit.shape[0], np.int64)
     floor = min(min_lr, lr0)
     best, best_epoch, have_best, wait, step = np.inf, -1, False, 0, 0
     reason = 2 if held.shape[0] == 0 else 1
     run = 0
     for epoch in range(epochs):
-        order = fit[perms[epoch]]
+        for i in range(order.shape[0]):
+            order[i] = fit[perms[epoch, i]]
         total, batches = 0.0, 0
         for start in range(0, order.shape[0], batch):
             lr = max(lr0 * math.pow(decay, float(step // decay_steps)), floor)
-            total += _step(p, g, m, v, sizes, woffs, aoffs, acts, loss, opt, lr, step + 1, xz, yz,
-                           order[start:start + batch], pre, out, delta, prev)
+            total += _step(p, g, m, v, wt, sizes, woffs, aoffs, acts, loss, opt, lr, step + 1, xz, yz,
+                           order[start:start + batch], der, out, delta, prev)
             batches += 1
             step += 1
         run = epoch + 1
         hist[0, epoch] = total / batches
         if full or held.shape[0] == 0:
-            hist[1, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, pre, out, yscale,
+            hist[1, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, der, out, yscale,
                                   ylow, fr0, False)
-        hist[2, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, held, pre, out, yscale, ylow, fr0, False)
-        hist[3, epoch] = _mse(p, sizes, woffs, aoffs, acts, xv, yv, vrows, pre, out, yscale, ylow, fr0, True)
+        hist[2, epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, held, der, out, yscale, ylow, fr0, False)
+        if xv.shape[0]:
+            hist[3, epoch] = _mse(p, sizes, woffs, aoffs, acts, xv, yv, vrows, der, out, yscale, ylow,
+                                  fr0, True)
         score = hist[2, epoch] if held.shape[0] else hist[1, epoch]
         if not (math.isfinite(hist[0, epoch]) and math.isfinite(score)):
             reason = 3
@@ -251,7 +349,7 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
     elif have_best:
         p[:] = best_p
     if not full and held.shape[0] and best_epoch >= 0:
-        hist[1, best_epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, pre, out, yscale,
+        hist[1, best_epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, der, out, yscale,
                                    ylow, fr0, False)
     return run, best_epoch, reason
 

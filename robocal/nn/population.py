@@ -77,27 +77,9 @@ def _act(code, z):
 
 
 @numba.njit(**JIT)
-def _dact(code, z, a):
-    """Derivative of activation ``code`` at pre-activation ``z`` (output ``a``), as torch's backward."""
-    if code == 1:
-        return 1.0 - a * a
-    if code == 2:
-        return 1.0 if a > 0.0 else 0.0
-    if code == 3:
-        return (1.0 - a) * a
-    if code == 4:
-        return 1.0 if z > 0.0 else math.exp(z)
-    if code == 5:
-        if z > 20.0:
-            return 1.0
-        e = math.exp(z)
-        return e / (e + 1.0)
-    return 1.0
-
-
-@numba.njit(**JIT)
 def _act_der(code, z):
-    """``_act(code, z)`` and ``_dact(code, z, a)`` at once, an exp computed once."""
+    """Activation ``code`` at pre-activation ``z`` (as :func:`_act`) and its derivative
+    as torch's backward computes it, with one exp."""
     if code == 1 or code == 3:
         a = _act(code, z)
         return a, (1.0 - a * a if code == 1 else (1.0 - a) * a)
@@ -431,6 +413,13 @@ def _finish(config, args, keep, result, has_val) -> N.TrainedNetwork:
     return N.TrainedNetwork(model, xn, yn, config, history)
 
 
+def _cost(config: N.NetworkConfig) -> float:
+    """A training's work, roughly: its epochs cap times the multiply-adds and activations
+    of one row (the threads take the longest first, so that none ends alone)."""
+    widths = (3, *config.hidden, 3)
+    return config.epochs * (sum(a * b for a, b in zip(widths, widths[1:])) + 10 * sum(config.hidden))
+
+
 def _one(job):
     x, y, config, seed, x_val, y_val, full = job
     if not compiled(config):
@@ -507,8 +496,10 @@ def train_population(x, y, configs=N.NetworkConfig(), rng=None, x_val=None, y_va
     threads = max(1, min(int(num_threads), len(jobs)))
     if threads == 1:
         return Population(tuple(map(_one, jobs)))
+    order = sorted(range(len(jobs)), key=lambda i: -_cost(configs[i]))   # longest first
     with ThreadPoolExecutor(threads) as pool:
-        return Population(tuple(pool.map(_one, jobs)))
+        done = dict(zip(order, pool.map(_one, [jobs[i] for i in order])))
+    return Population(tuple(done[i] for i in range(len(jobs))))
 
 
 def same_training(a: N.TrainedNetwork, b: N.TrainedNetwork) -> dict:

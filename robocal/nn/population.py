@@ -8,17 +8,25 @@ pass, optimizer (Adam, AdamW, SGD, RMSprop with torch's defaults), staircase
 learning-rate decay with its floor, and the same stopping rule (holdout
 plateau with ``patience`` and ``min_delta``, the best weights restored, a
 non-finite loss ends the training as "diverged"). Only the summation order of
-the small matrix products differs from torch's, so a network ends within
-round-off of its torch twin (relative 1e-12 or closer on the searches of
-chapter 5, and at the same epoch).
+the small matrix products differs from torch's, and softplus takes its
+``log1p`` as ``log(u) * x / (u - 1)`` (within 2 units in the last place of
+libm's), so a network ends within round-off of its torch twin (relative 1e-12
+or closer on most networks of a search, and at the same epoch; a ReLU network,
+whose kinks amplify round-off, can end some 1e-5 apart, at the same stop).
 
 The epochs run in a numba kernel that releases the GIL, one network per call,
-and a thread pool of ``num_threads`` runs the networks side by side (each
-network's arithmetic is independent of the others and of the threads, so the
-results do not depend on ``num_threads``). What the kernel does not cover
-(``"lbfgs"``, ``dtype="float32"``) trains with :func:`robocal.train_network`.
-The per-network torch trainer stays the reference and the trainer of single
-networks; on the population of a search this one is some 20-40x faster.
+and a thread pool of ``num_threads`` runs the networks side by side, the
+longest trainings (by epochs cap and size) first (each network's arithmetic is
+independent of the others and of the threads, so the results do not depend on
+``num_threads``). The kernel multiplies small matrices with plain loops and
+larger ones with BLAS in blocks of rows small enough that OpenBLAS keeps them on
+the calling thread: its own threads, spinning beside the trainer's, would
+oversubscribe the cores. The activation and its derivative come from one pass
+(one exp). What the kernel does not cover (``"lbfgs"``, ``dtype="float32"``)
+trains with :func:`robocal.train_network`. The per-network torch trainer stays
+the reference and the trainer of single networks; on the population of a
+search this one is some 20-40x faster. A late search's networks (one softplus
+layer of some 40 neurons, batch 32) spend most of their time in exp and log.
 """
 from __future__ import annotations
 

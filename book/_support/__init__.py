@@ -3,7 +3,7 @@
 The chapters compute with robocal's public API; this folder holds what only the
 book needs: each chapter's experiment loops, tables and figures (``planar`` for
 chapter 1, ``kr6`` for 2, ``paper_ga`` for 3, ``fig2_curve`` for 4, ``fig7`` and
-``density`` for 6, ``few_poses`` and ``real_data`` for 7 and 7b, ``beyond`` for
+``density`` for 6, ``few_poses``, ``ur10`` and ``real_data`` for 7, ``real_studies`` for 7b, ``beyond`` for
 8, ``appendix`` and ``benchmarks`` for the appendix, ``widgets`` for the figure
 widgets), and the bookkeeping around them: gluing many values at once, number
 formatting, and the Markdown tables several chapters build the same way (the

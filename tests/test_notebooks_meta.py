@@ -264,7 +264,7 @@ WORDS_PER_GLUE = 80
 #: tags that keep a cell's code out of the page entirely (hide-input still shows it on a click)
 REMOVED = {"remove-input", "remove-cell"}
 GLUE_ROLE = re.compile(r"\{glue(?::\w+)?\}`[^`]*`")
-_UNMOVED = {"03_ga_calibration", "04_network_robot", "05_ga_networks", "07_real_ur10"}
+_UNMOVED = {"03_ga_calibration", "04_network_robot", "05_ga_networks"}
 #: chapters that still fail each check below, until their code moves into book/_support
 #: (strict: a chapter that comes to pass must leave its set)
 NOT_YET = {"cells": (_UNMOVED - {"05_ga_networks"}) | {"10_appendix"},   # the appendix: its

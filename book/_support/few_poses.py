@@ -146,12 +146,14 @@ def draw_table(study: FewPoseStudy) -> tuple:
 
 
 def identified_text(study: FewPoseStudy) -> str:
+    """One paragraph: draw 0's rank, and its parameters by status (``IdentifiedParameters.by_status``)."""
     ident = study.identified
     by = ident.by_status()
+    named = (("determined", "determined alone"), ("combination", "only in combinations"),
+             ("weak", "weak (partly the prior's)"), ("not fitted", "not fitted (held at the nominal value)"))
+    parts = [f"{label}: {', '.join(by.get(key, [])) or 'none'}" for key, label in named]
     return (f"**What {study.n_train} grid poses determine** (draw 0, positions and orientations; rank "
-            f"{ident.rank} of {ident.n_parameters}): determined alone: {', '.join(by.get('determined', []))}. "
-            f"Only in combinations: {', '.join(by.get('combination', []))}. Weak (partly the prior's): "
-            f"{', '.join(by.get('weak', [])) or 'none'}.")
+            f"{ident.rank} of {ident.n_parameters}): " + "; ".join(parts) + ".")
 
 
 def plot_draws(study: FewPoseStudy):

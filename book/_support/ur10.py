@@ -378,7 +378,7 @@ def plot_hybrid(hybrid, errs: dict, d, test):
     """The residual network's training curves (RMS) and the held-out errors of each stage."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.4))
     for key, label in (("train_mse", "training (rows fitted)"), ("holdout_mse", "holdout (decides the stop)"),
                        ("val_mse", "held-out test poses (recorded only)")):
         ax[0].semilogy(np.sqrt(hybrid.history[key]), label=label)
@@ -391,7 +391,7 @@ def plot_hybrid(hybrid, errs: dict, d, test):
                    label=label)
     ax[1].set(xlabel="held-out error (mm)", ylabel="poses")
     for a in ax:
-        a.legend(fontsize=11, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2)
+        a.legend(fontsize=11, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2)
     fig.tight_layout()
     return fig
 
@@ -507,6 +507,8 @@ def plot_reregistration(cross: dict, sizes, series: str):
         ax.semilogx(sizes, c["hybrid"], "o-", color=f"C{i}", label=f"{s}: hybrid")
         ax.semilogx(sizes, c["lm"], "x:", color=f"C{i}", label=f"{s}: LM")
     ax.set(xlabel="registration points", ylabel="held-out RMS (mm)", title=f"calibrated on {series}, base re-registered")
+    ax.set_xticks(list(sizes), [str(k) for k in sizes])
+    ax.minorticks_off()
     ax.legend(fontsize=11, loc="upper left", bbox_to_anchor=(1.02, 1))
     fig.tight_layout()
     return fig

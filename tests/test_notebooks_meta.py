@@ -155,8 +155,8 @@ def test_table1_keys_of_the_prose_are_glued_from_robocal_paper(name):
 
 # --- book/_support ------------------------------------------------------------------------------
 
-SUPPORT_DOCTESTED = ("glue", "tables", "planar", "kr6", "fig7", "beyond", "appendix", "few_poses", "paper_ga", "ga_calibration",
-                     "fig2_curve", "network_robot")
+SUPPORT_DOCTESTED = ("glue", "tables", "planar", "kr6", "ga_calibration", "paper_ga", "fig2_curve",
+                     "network_robot", "fig7", "few_poses", "ur10", "real_studies", "beyond", "appendix")
 
 
 @pytest.mark.parametrize("name", SUPPORT_DOCTESTED)
@@ -264,16 +264,6 @@ WORDS_PER_GLUE = 80
 #: tags that keep a cell's code out of the page entirely (hide-input still shows it on a click)
 REMOVED = {"remove-input", "remove-cell"}
 GLUE_ROLE = re.compile(r"\{glue(?::\w+)?\}`[^`]*`")
-_UNMOVED = {"07_real_ur10", "07b_real_data_studies"}
-#: chapters that still fail each check below, until their code moves into book/_support
-#: (strict: a chapter that comes to pass must leave its set)
-NOT_YET = {"cells": _UNMOVED, "glue": _UNMOVED, "code": _UNMOVED}
-
-
-def _as_code(path, check):
-    marks = [pytest.mark.xfail(strict=True, reason="cells not yet moved into book/_support")] \
-        if path.stem in NOT_YET[check] else []
-    return pytest.param(path, id=path.stem, marks=marks)
 
 
 def cell_lines(source: str) -> int:
@@ -318,7 +308,7 @@ def test_book_as_code_rules_can_fail():
     assert local_copies("def draw(ax):\n    pass\n", {"rms"}) == []
 
 
-@pytest.mark.parametrize("path", [_as_code(p, "cells") for p in NOTEBOOKS])
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_visible_code_cells_are_short(path):
     nb = nbformat.read(path, as_version=4)
     long = [(i, cell_lines(c.source)) for i, c in enumerate(nb.cells) if c.cell_type == "code"
@@ -327,14 +317,14 @@ def test_visible_code_cells_are_short(path):
     assert not long, f"{path.name}: (cell, lines) over {MAX_CELL_LINES}: {long}; move the code to book/_support"
 
 
-@pytest.mark.parametrize("path", [_as_code(p, "glue") for p in NOTEBOOKS])
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_few_glued_numbers_in_the_prose(path):
     words, glues = prose_density(nbformat.read(path, as_version=4).cells)
     assert glues * WORDS_PER_GLUE <= words, (f"{path.name}: {glues} glued values in {words} words, "
                                              f"more than one per {WORDS_PER_GLUE}; let a table or figure carry them")
 
 
-@pytest.mark.parametrize("path", [_as_code(p, "code") for p in NOTEBOOKS])
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_no_local_copies_and_no_hand_built_tables(path):
     nb = nbformat.read(path, as_version=4)
     names = _library_names()

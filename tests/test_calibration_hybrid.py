@@ -126,6 +126,13 @@ def test_bad_input_like_the_other_methods(data):
         robocal.calibrate(ROBOT, q, data[1][:50], method="hybrid", rng=0, epochs=2, colour=1)
     with pytest.raises(ValueError, match="inputs"):
         robocal.calibrate(ROBOT, q, data[1][:50], method="hybrid", rng=0, inputs="temperature")
+    # the choice of the one hybrid: fixed or cv, and an option of "hybrid" only
+    with pytest.raises(ValueError, match=r"^select: expected one of \['fixed', 'cv'\]"):
+        robocal.calibrate(ROBOT, q, data[1][:50], method="hybrid", select="auto")
+    with pytest.raises(ValueError, match=r"^select: an option of method 'hybrid'"):
+        robocal.calibrate(ROBOT, q, data[1][:50], method="lm", select="cv")
+    with pytest.raises(ValueError, match=r"^options: .*'epochz'.* for method 'hybrid_cv'"):
+        robocal.calibrate(ROBOT, q, data[1][:50], method="hybrid", select="cv", epochz=2)
 
 
 def test_compensation_uses_the_hybrid_model(result, data):

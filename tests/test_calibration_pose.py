@@ -122,6 +122,26 @@ def test_hybrid_falls_back_to_geometry_without_joint_dependent_errors():
     np.testing.assert_array_equal(res.predict(qt), res.parametric.predict(qt))
 
 
+def test_one_outlier_pose_does_not_decide_the_hybrid_choice():
+    # one pose 50 mm off: the choice stays the geometric stage (no map chases the outlier)
+    r, _, _, q, pos, R = simulated(60, rng=4, noise=1.0)
+    bad = pos.copy()
+    bad[5] += [50.0, 0.0, 0.0]
+    kw = dict(base="estimate", tool="estimate", rng=0, harmonics=[2, 4, 8], networks=(),
+              prior="none", folds=4)
+    res = robocal.calibrate(r, q, bad, method="hybrid", select="cv", **kw)
+    assert type(res) is robocal.HybridCalibrationResult and res.method == "hybrid_cv"
+    c = res.choice
+    assert np.max(c.pose_errors[5]) > 100.0 * np.median(c.pose_errors)      # the outlier
+    assert c.cv_mse.max() < 100.0 * c.cv_mse.min()
+    assert res.harmonics == 0 and not c.significant
+    med = np.median(c.fold_mse, axis=0)                   # never worse than the stage on the folds
+    assert med[list(c.candidates).index(res.harmonics)] <= med[0]
+    # method="hybrid_cv" is the same method
+    same = robocal.calibrate(r, q, bad, method="hybrid_cv", **kw)
+    np.testing.assert_array_equal(same.predict(q), res.predict(q))
+
+
 def test_hybrid_uses_a_map_where_the_joints_err_periodically():
     c = np.zeros((6, 4, 2))
     c[1, 2, 0], c[2, 3, 1], c[0, 1, 0] = 3e-4, -2e-4, 2e-4      # rad: joint-dependent errors
@@ -129,6 +149,8 @@ def test_hybrid_uses_a_map_where_the_joints_err_periodically():
     res = robocal.calibrate(r, q, pos, method="hybrid_cv", base="estimate", tool="estimate",
                             rng=0, harmonics=[2, 4], folds=3, networks=())
     assert res.harmonics == 4 and res.choice.significant
+    med = np.median(res.choice.fold_mse, axis=0)
+    assert med[list(res.choice.candidates).index(4)] < med[0]
     qt = robocal.sample_joints(r, 200, rng=13, box=np.tile([-2.5, 2.5], (6, 1)))
     truth = true.fk(qt + JointMap(c).offsets(qt))[:, :3, 3]
     e_h = np.linalg.norm(res.predict(qt) - truth, axis=1).mean()

@@ -399,7 +399,7 @@ def _array(values, shape):
 
 
 TAMPER_CV = [
-    (F + ("method",), "geometric", r"field result\.method\): expected 'hybrid_cv'"),
+    (F + ("method",), "geometric", r"field result\.method\): expected one of \['hybrid', 'hybrid_cv'\]"),
     (F + ("parametric", "fields", "method"), "lm", r"field result\.parametric\.info\['tool'\]\): "
                                                    r"expected a probe offset"),
     (F + ("parametric", "fields", "method"), "frames", r"field result\.parametric\.info"),

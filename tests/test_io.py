@@ -260,7 +260,8 @@ def test_hybrid_cv_result_round_trip(tmp_path):
     assert res.harmonics == 2
     f = robocal.save_result(res, tmp_path / "cv.json")
     back = robocal.load_result(f)
-    assert type(back) is robocal.MappedCalibrationResult
+    assert type(back) is robocal.MappedCalibrationResult is robocal.HybridCalibrationResult
+    np.testing.assert_array_equal(back.choice.fold_mse, res.choice.fold_mse)
     assert_same(res, back)
     np.testing.assert_array_equal(back.predict(q), res.predict(q))
     np.testing.assert_array_equal(back.compensate(q[:5]), res.compensate(q[:5]))

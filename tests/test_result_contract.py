@@ -92,7 +92,7 @@ def _returned_epoch(r):
     """Index of the history entry that describes the returned model."""
     if isinstance(r, robocal.NNCalibrationResult):
         return r.info["best_epoch"]
-    if isinstance(r, robocal.HybridCalibrationResult):
+    if isinstance(r, robocal.HybridCalibrationResult) and r.method == "hybrid":
         return r.info["nn"]["best_epoch"]
     return -1
 

@@ -27,7 +27,9 @@ def test_a_file_saved_by_robocal_0_1_loads_and_predicts_the_same(method, tmp_pat
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = robocal.load_result(DATA / f"{method}.json")
-    assert type(result).__name__ == expected["class"]
+    # the cross-validated hybrid's own type of 0.1 loads as the one hybrid result type
+    assert type(result).__name__ == persistence.RENAMED_TYPES.get(expected["class"],
+                                                                  expected["class"])
     assert result.method == method
     np.testing.assert_allclose(result.predict(Q), expected["predict"], rtol=0, atol=1e-9)
     assert result.train_mse == pytest.approx(expected["train_mse"], rel=1e-12)
@@ -60,6 +62,26 @@ def test_every_saved_type_resolves_to_its_class():
     for name in persistence.SAVED_TYPES:
         cls = persistence.saved_type(name)
         assert cls is not None and cls.__name__ == name
+    for old, new in persistence.RENAMED_TYPES.items():
+        assert old not in persistence.SAVED_TYPES
+        assert persistence.saved_type(old) is persistence.saved_type(new) is not None
+
+
+def test_the_hybrid_files_of_0_1_load_as_one_type_with_their_own_checks(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fixed = robocal.load_result(DATA / "hybrid.json")
+        cv = robocal.load_result(DATA / "hybrid_cv.json")
+    assert type(fixed) is type(cv) is robocal.HybridCalibrationResult
+    assert (fixed.choice, fixed.network_choice) == (None, None)
+    assert cv.choice is not None and cv.choice.fold_mse is None      # not recorded in 0.1
+    np.testing.assert_array_equal(cv.frame, np.eye(4))             # not stored in 0.1
+    # a fixed-choice file claiming the cross-validated method lacks its choices: refused
+    doc = json.loads((DATA / "hybrid.json").read_text())
+    doc["result"]["fields"]["method"] = "hybrid_cv"
+    (tmp_path / "h.json").write_text(json.dumps(doc))
+    with pytest.raises(robocal.FileFormatError, match=r"result\.parametric.*'geometric'"):
+        robocal.load_result(tmp_path / "h.json")
 
 
 def test_a_class_missing_from_the_table_is_refused_on_save(tmp_path):

@@ -21,8 +21,15 @@ from .geometric import (
                      fit_lm,
                      identified_parameters,
 )
-from .hybrid import HYBRID_CONFIG, HybridCalibrationResult, fit_hybrid
-from .hybrid_cv import HarmonicsChoice, MappedCalibrationResult, NetworkChoice, fit_hybrid_cv
+from .hybrid import (
+                     HYBRID_CONFIG,
+                     HarmonicsChoice,
+                     HybridCalibrationResult,
+                     MappedCalibrationResult,
+                     NetworkChoice,
+                     fit_hybrid,
+                     fit_hybrid_cv,
+)
 from .identification import Identifiability, identifiability, observability, select_poses
 from .joint_maps import (
                      JointMap,

@@ -35,8 +35,7 @@ from ..kinematics.serial import (
 )
 from .frames import FrameFit, _with_frames, apply_frames, estimate_frames, fit_frames
 from .geometric import fit_geometric, fit_lm
-from .hybrid import fit_hybrid
-from .hybrid_cv import fit_hybrid_cv
+from .hybrid import METHOD_OF, SELECT, fit_hybrid, fit_hybrid_cv
 from .identification import Identifiability, identifiability
 from .nonparametric import OUTPUTS, fit_nn
 from .problem import Fit, Problem, fit_de, fit_ga
@@ -209,15 +208,19 @@ def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_va
         ``fix=[...]`` (names of :func:`robocal.calibration.parameter_names`).
         A key of :data:`METHODS` ("nn": :func:`robocal.calibration.fit_nn`,
         returns its own result type; "frames": base and tool frames only,
-        :func:`robocal.calibration.fit_frames`; "hybrid": LM, joint error maps and
-        a network on what they leave, :func:`robocal.calibration.fit_hybrid`, its own
-        result type; "geometric": MDH errors, base and full tool pose jointly
-        from positions and, with ``orientation=``, orientations, weighted by
-        ``sigma_position`` mm / ``sigma_orientation`` rad, optionally a ridge
-        toward the nominal table chosen inside the training poses (``prior="cv"``),
-        :func:`robocal.calibration.fit_geometric`; "hybrid_cv": "geometric", then joint
-        maps and a network only as far as cross-validation inside the training
-        poses supports them, :func:`robocal.calibration.fit_hybrid_cv`, its own result type).
+        :func:`robocal.calibration.fit_frames`; "hybrid": the one hybrid,
+        :func:`robocal.calibration.fit_hybrid`, a geometric stage, joint error
+        maps and a residual network, its own result type
+        :class:`robocal.HybridCalibrationResult`, with ``select="fixed"``
+        (default: LM, a map of ``harmonics``, always a network) or
+        ``select="cv"``; "hybrid_cv" is ``method="hybrid", select="cv"``: the
+        "geometric" stage, then joint maps and a network only as far as
+        cross-validation inside the training poses supports them,
+        :func:`robocal.calibration.fit_hybrid_cv`; "geometric": MDH errors, base
+        and full tool pose jointly from positions and, with ``orientation=``,
+        orientations, weighted by ``sigma_position`` mm / ``sigma_orientation``
+        rad, optionally a ridge toward the nominal table chosen inside the
+        training poses (``prior="cv"``), :func:`robocal.calibration.fit_geometric`).
     rng : seed or numpy Generator
         For the population methods (lm is deterministic).
     q_val, measured_val : optional
@@ -295,6 +298,7 @@ def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_va
         method = DEFAULT_METHOD["estimated" if _is_estimate(base) else "otherwise"]
     if not isinstance(method, str) or method not in METHODS:
         raise ValueError(f"method: expected one of {sorted(METHODS)}, got {method!r}")
+    method, options = _hybrid_select(method, options)
     check_rng(rng, "rng")
     check_options(method, options)        # every option, before anything is fitted
     t0 = time.perf_counter()
@@ -320,6 +324,21 @@ def calibrate(robot, q, measured, method=None, rng=None, q_val=None, measured_va
     return CalibrationResult(method, calibrated, _nominal_of(method, framed, calibrated, info),
                              np.array(fit.errors), history, seconds, problem.ident,
                              tuple(fit.parameters), info)
+
+
+def _hybrid_select(method: str, options: dict) -> tuple:
+    """``method="hybrid", select=...`` as the method name of its choice ("hybrid" or
+    "hybrid_cv", the one hybrid's two choices); ``select`` is an option of "hybrid" only."""
+    if "select" not in options:
+        return method, options
+    if method != "hybrid":
+        raise ValueError(f"select: an option of method 'hybrid' (its fixed or cross-validated "
+                         f"choice), not of {method!r}")
+    options = dict(options)
+    select = options.pop("select")
+    if not isinstance(select, str) or select not in SELECT:
+        raise ValueError(f"select: expected one of {list(SELECT)}, got {select!r}")
+    return METHOD_OF[select], options
 
 
 def _nominal_of(method: str, framed: SerialRobot, calibrated: SerialRobot,
@@ -367,7 +386,7 @@ def _option_names(method: str):
     fn = METHODS[method]
     params = inspect.signature(fn).parameters.values()
     names = {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
-    names -= {"problem", "rng"}
+    names -= {"problem", "rng", "select"}
     if not any(p.kind == p.VAR_KEYWORD for p in params):
         return names
     if method == "frames":
@@ -415,8 +434,9 @@ def check_options(method: str, options: dict) -> None:
     fields for "nn" and "hybrid", the LM and joint-map options for "hybrid");
     numbers by :data:`OPTION_CHECKS`; GA and network settings by building
     their option objects. ``ValueError`` (``TypeError`` for a wrong type) naming
-    the option.
+    the option. ``method="hybrid", select="cv"`` is checked as "hybrid_cv".
     """
+    method, options = _hybrid_select(method, options)
     if method == "nn" and "target" in options:
         raise ValueError("target: the 'nn' option that says what the network predicts is "
                          "called output ('residual' or 'pose'); target is a goal MSE in mm^2 "

@@ -100,9 +100,8 @@ SAVED_TYPES = MappingProxyType({
     "CalibrationResult": "robocal.calibration.results",
     "NNCalibrationResult": "robocal.calibration.nonparametric",
     "HybridCalibrationResult": "robocal.calibration.hybrid",
-    "MappedCalibrationResult": "robocal.calibration.hybrid_cv",
-    "HarmonicsChoice": "robocal.calibration.hybrid_cv",
-    "NetworkChoice": "robocal.calibration.hybrid_cv",
+    "HarmonicsChoice": "robocal.calibration.hybrid",
+    "NetworkChoice": "robocal.calibration.hybrid",
     "IdentifiedParameters": "robocal.calibration.geometric",
     "RidgeChoice": "robocal.calibration.geometric",
     "FrameFit": "robocal.calibration.frames",
@@ -129,8 +128,15 @@ SAVED_TYPES = MappingProxyType({
 })
 
 
+#: Stable names of earlier versions -> today's: the cross-validated hybrid's own result type
+#: became the one hybrid result type.
+RENAMED_TYPES = MappingProxyType({"MappedCalibrationResult": "HybridCalibrationResult"})
+
+
 def saved_type(name: str):
-    """The class saved under the stable ``name`` (see :data:`SAVED_TYPES`), or None."""
+    """The class saved under the stable ``name`` (see :data:`SAVED_TYPES`, and
+    :data:`RENAMED_TYPES` for names of earlier versions), or None."""
+    name = RENAMED_TYPES.get(name, name)
     module = SAVED_TYPES.get(name)
     if module is None:
         return None
@@ -481,8 +487,7 @@ def _check_value(obj, where):
     """Checks across fields that a type check cannot see (shapes that must agree)."""
     from .frames import FrameFit
     from .geometric import IdentifiedParameters, RidgeChoice
-    from .hybrid import HybridCalibrationResult
-    from .hybrid_cv import HarmonicsChoice, MappedCalibrationResult, NetworkChoice
+    from .hybrid import HarmonicsChoice, HybridCalibrationResult, NetworkChoice
     from .identification import Identifiability
     from .joint_maps import JointMap
     from .nonparametric import NNCalibrationResult
@@ -555,23 +560,7 @@ def _check_value(obj, where):
             raise _Bad(f"{where}.info['best_epoch']", f"expected an epoch of the "
                                                       f"{len(obj.history['train_mse'])} run")
     elif isinstance(obj, HybridCalibrationResult):
-        n = obj.robot.n_joints
-        for name, cls in (("parametric", CalibrationResult), ("network", NNCalibrationResult)):
-            if not isinstance(getattr(obj, name), cls):
-                raise _Bad(f"{where}.{name}", f"expected a {cls.__name__}, got "
-                                              f"{_kind(getattr(obj, name))}")
-        for name in ("nominal", "parametric", "network"):
-            part = getattr(obj, name)
-            r = part if name == "nominal" else getattr(part, "robot", None)
-            if getattr(r, "n_joints", None) != n:
-                raise _Bad(f"{where}.{name}", f"expected a model of a robot of {n} joints")
-        _shape(f"{where}.frame", obj.frame, (4, 4), "a rigid transform (mm)")
-        if obj.joint_map is not None and obj.joint_map.coefficients.shape[0] != n:
-            raise _Bad(f"{where}.joint_map", f"expected coefficients for {n} joints")
-        _check_history(obj.history, f"{where}.history")
-        _check_info(obj.info, f"{where}.info", "HybridCalibrationResult")
-    elif isinstance(obj, MappedCalibrationResult):
-        _check_mapped(obj, where)
+        _check_hybrid(obj, where)
     elif isinstance(obj, HarmonicsChoice):
         _check_harmonics_choice(obj, where)
     elif isinstance(obj, NetworkChoice):
@@ -643,6 +632,9 @@ def _check_harmonics_choice(obj, where):
     if not isinstance(obj.pose_errors, np.ndarray) or obj.pose_errors.ndim != 2 or \
             obj.pose_errors.shape[1] != k:
         raise _Bad(f"{where}.pose_errors", f"expected (N, {k}) squared errors (mm^2)")
+    if obj.fold_mse is not None and (not isinstance(obj.fold_mse, np.ndarray) or
+                                     obj.fold_mse.shape != (obj.folds, k)):
+        raise _Bad(f"{where}.fold_mse", f"expected ({obj.folds}, {k}) fold MSEs (mm^2)")
     if obj.harmonics not in c or obj.best not in c:
         raise _Bad(f"{where}.harmonics", f"expected harmonics and best among the candidates "
                                          f"{c.tolist()}, got {obj.harmonics}, {obj.best}")
@@ -668,32 +660,47 @@ def _check_network_choice(obj, where):
         raise _Bad(f"{where}.holdout", "expected a 1-D integer array of rows")
 
 
-def _check_mapped(obj, where):
-    from .hybrid_cv import HarmonicsChoice, NetworkChoice
+#: The hybrid's method names -> the method of its geometric stage (``parametric``).
+HYBRID_STAGES = MappingProxyType({"hybrid": "lm", "hybrid_cv": "geometric"})
+
+
+def _check_hybrid(obj, where):
+    """The one hybrid result type, either choice: stage, map, network and choices agree."""
+    from .hybrid import HarmonicsChoice, NetworkChoice
     from .joint_maps import JointMap
     from .nonparametric import NNCalibrationResult
     from .results import CalibrationResult
     n = obj.robot.n_joints
-    if obj.method != "hybrid_cv":
-        raise _Bad(f"{where}.method", f"expected 'hybrid_cv', got {obj.method!r}")
-    if not isinstance(obj.parametric, CalibrationResult) or obj.parametric.method != "geometric":
+    stage = HYBRID_STAGES.get(obj.method)
+    if stage is None:
+        raise _Bad(f"{where}.method", f"expected one of {list(HYBRID_STAGES)} for a "
+                                      f"HybridCalibrationResult, got {obj.method!r}")
+    if not isinstance(obj.parametric, CalibrationResult) or obj.parametric.method != stage:
         raise _Bad(f"{where}.parametric", f"expected the geometric stage (a CalibrationResult "
-                                          f"of method 'geometric'), got {_kind(obj.parametric)}")
+                                          f"of method {stage!r}), got {_kind(obj.parametric)}")
+    cv = obj.method == "hybrid_cv"
+    if not isinstance(obj.network, NNCalibrationResult) and not (cv and obj.network is None):
+        raise _Bad(f"{where}.network", f"expected {'None or ' if cv else ''}an "
+                                       f"NNCalibrationResult, got {_kind(obj.network)}")
     for name, part in (("nominal", obj.nominal), ("parametric", obj.parametric.robot),
                        ("network", getattr(obj.network, "robot", obj.robot))):
         if getattr(part, "n_joints", None) != n:
             raise _Bad(f"{where}.{name}", f"expected a model of a robot of {n} joints")
-    if obj.network is not None and not isinstance(obj.network, NNCalibrationResult):
-        raise _Bad(f"{where}.network", f"expected None or an NNCalibrationResult, got "
-                                       f"{_kind(obj.network)}")
+    _shape(f"{where}.frame", obj.frame, (4, 4), "a rigid transform (mm)")
+    if obj.joint_map is not None and (not isinstance(obj.joint_map, JointMap) or
+                                      obj.joint_map.coefficients.shape[0] != n):
+        raise _Bad(f"{where}.joint_map", f"expected a JointMap with coefficients for {n} joints")
+    _check_history(obj.history, f"{where}.history")
+    _check_info(obj.info, f"{where}.info", "HybridCalibrationResult")
+    if not cv:
+        for name in ("choice", "network_choice"):
+            if getattr(obj, name) is not None:
+                raise _Bad(f"{where}.{name}", "expected null: the 'hybrid' method's choice "
+                                              "is fixed")
+        return
     if not isinstance(obj.choice, HarmonicsChoice):
         raise _Bad(f"{where}.choice", f"expected a HarmonicsChoice, got {_kind(obj.choice)}")
-    if obj.joint_map is not None:
-        if not isinstance(obj.joint_map, JointMap) or \
-                obj.joint_map.coefficients.shape[0] != n:
-            raise _Bad(f"{where}.joint_map", f"expected a JointMap with coefficients for {n} "
-                                             "joints")
-    if obj.choice.harmonics != (0 if obj.joint_map is None else obj.joint_map.harmonics):
+    if obj.choice.harmonics != obj.harmonics:
         raise _Bad(f"{where}.joint_map", f"the choice says {obj.choice.harmonics} harmonics, "
                                          f"the map has {obj.harmonics}")
     nc = obj.network_choice
@@ -702,11 +709,9 @@ def _check_mapped(obj, where):
     if nc is not None and (nc.hidden is None) != (obj.network is None):
         raise _Bad(f"{where}.network", f"the network choice says {nc.hidden!r}, the result "
                                        f"holds {'no' if obj.network is None else 'a'} network")
-    _check_history(obj.history, f"{where}.history")
     for key in ("val_mse", "seconds", "geometric_train_mse"):
         if key not in obj.history:
             raise _Bad(f"{where}.history[{key!r}]", "missing")
-    _check_info(obj.info, f"{where}.info", "MappedCalibrationResult")
 
 
 #: The methods whose result is a :class:`CalibrationResult` (a table on a nominal robot).

@@ -39,11 +39,9 @@ REGISTRATION_PARAMETERS = ("base_rx", "base_ry", "base_rz", "base_x", "base_y", 
 def _flange_poses(result, q) -> np.ndarray:
     """(K, 4, 4): the model's probe position (training frame) with its flange rotation."""
     if isinstance(result, HybridCalibrationResult):
-        lm = result.network.robot
-        flat = q
-        qq = flat if result.joint_map is None else flat + result.joint_map.offsets(flat)
-        T = lm.fk(qq)
-        T[:, :3, 3] = result.network.predict(flat) + result._map_shift(flat)
+        qq = q if result.joint_map is None else q + result.joint_map.offsets(q)
+        T = result._stage_robot().fk(qq)
+        T[:, :3, 3] = result._training(q)
         return T
     return result.robot.fk(q)
 
@@ -127,8 +125,9 @@ def reregister_frames(result, q, measured, max_nfev: int = 100):
     reg = {"base": base, "tool_shift": shift, "rms": rms, "n": int(len(q)),
            "parameters": REGISTRATION_PARAMETERS}
     if isinstance(result, HybridCalibrationResult):
-        shifted = apply_frames(result.network.robot, np.eye(4), shift)
-        net = dataclasses.replace(result.network, robot=shifted)
+        shifted = apply_frames(result._stage_robot(), np.eye(4), shift)
+        net = None if result.network is None else dataclasses.replace(result.network,
+                                                                      robot=shifted)
         return dataclasses.replace(result, robot=apply_frames(shifted, base, np.zeros(3)),
                                    nominal=apply_frames(result.nominal, base, shift),
                                    network=net, frame=base,

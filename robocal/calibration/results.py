@@ -6,8 +6,8 @@ The result contract
 -------------------
 Every method of :data:`robocal.METHODS` returns a frozen dataclass
 (:class:`CalibrationResult` for lm, ga, de, frames and geometric;
-:class:`robocal.NNCalibrationResult`, :class:`robocal.HybridCalibrationResult`,
-:class:`robocal.MappedCalibrationResult`) that answers the same questions the
+:class:`robocal.NNCalibrationResult`, :class:`robocal.HybridCalibrationResult` for
+both choices of the hybrid) that answers the same questions the
 same way, in the frame of the measurements (positions mm, joints rad):
 
 * ``predict(q)``: (N, n) rad -> (N, 3) mm, where the model puts the measured point;

@@ -64,6 +64,8 @@ def glue_names(name: str) -> tuple:
                 any_call.append(_pattern(node.slice))            # values[f"name_{key}"] = ...
             if isinstance(node, ast.DictComp) and isinstance(node.key, ast.JoinedStr):
                 any_call.append(_pattern(node.key))              # {f"name_{k}": v for k, v in ...}
+            if isinstance(node, ast.Dict):                       # {f"name_{n}": v, ...}
+                any_call += [_pattern(k) for k in node.keys if isinstance(k, ast.JoinedStr)]
             if isinstance(node, ast.Call) and _glues_many(node):
                 dynamic = True    # book/_support's glue_all(values) or Published.glue()
             if not (isinstance(node, ast.Call) and node.args

@@ -150,7 +150,7 @@ def test_import_ur_reads_the_ros_calibration_yaml(tmp_path, capsys):
     """A ur_calibration file written from a calibrated table (each entry the joint origin
     [Tx(a) Rx(alpha)]_{i-1} [Rz(theta) Tz(d)]_i in URDF form) imports to that table's FK."""
     from robocal.cli import main
-    from robocal.kinematics.rotations import rotation_to_rpy as _rpy
+    from robocal.kinematics.rotations import rotation_to_rpy
     from robocal.kinematics.ur import read_ur_calibration, standard_dh_transform
     (tmp_path / "calibration.conf").write_text(CONF)
     table = read_ur_calibration(tmp_path / "calibration.conf", "ur10")
@@ -159,7 +159,7 @@ def test_import_ur_reads_the_ros_calibration_yaml(tmp_path, capsys):
     for name, (theta, d, a, alpha) in zip(robocal.kinematics.ur.UR_YAML_LINKS, table):
         origin = prev @ standard_dh_transform(theta, d, 0.0, 0.0)
         x, y, z = origin[:3, 3] / 1000.0
-        roll, pitch, yaw = _rpy(origin[:3, :3])
+        roll, pitch, yaw = rotation_to_rpy(origin[:3, :3], exact=True)
         lines += [f"  {name}:"] + [f"    {k}: {float(v)!r}" for k, v in
                                    zip(("x", "y", "z", "roll", "pitch", "yaw"),
                                        (x, y, z, roll, pitch, yaw))]

@@ -7,7 +7,7 @@ import pytest
 
 import robocal
 from robocal import from_urdf, to_urdf
-from robocal.kinematics.rotations import rotation_to_rpy as _rpy
+from robocal.kinematics.rotations import rotation_to_rpy
 from robocal.kinematics.rotations import rpy_to_rotation as _from_rpy
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -211,7 +211,7 @@ def test_parallel_and_intersecting_axes():
 def test_rpy_accurate_near_gimbal_lock():
     for pitch in (np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-9, -np.pi / 2 + 3e-7, 0.3):
         R = _from_rpy([0.7, pitch, -1.2])
-        assert np.abs(_from_rpy(_rpy(R)) - R).max() < 1e-15 * 4
+        assert np.abs(_from_rpy(rotation_to_rpy(R, exact=True)) - R).max() < 1e-15 * 4
 
 
 @pytest.mark.parametrize("body, message", [

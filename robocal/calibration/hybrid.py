@@ -30,6 +30,7 @@ import dataclasses
 import time
 import warnings
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -55,7 +56,7 @@ MAP_OPTIONS = ("harmonics", "ridge")
 #: The two ways of choosing the corrections (see the module docstring).
 SELECT = ("fixed", "cv")
 #: The method names of the one hybrid: ``select`` -> the result's ``method``.
-METHOD_OF = {"fixed": "hybrid", "cv": "hybrid_cv"}
+METHOD_OF = MappingProxyType({"fixed": "hybrid", "cv": "hybrid_cv"})
 #: Harmonics tried by ``select="cv"`` (0: no map, the geometric model alone).
 HARMONIC_CANDIDATES = (0, 2, 4, 8, 16, 32, 64, 96)
 #: Hidden layers of the residual networks tried on top (none is always a candidate).

@@ -11,11 +11,15 @@ from scipy.spatial.transform import Rotation
 from .._validate import check_array
 
 
-def rotation_to_rpy(R) -> np.ndarray:
+def rotation_to_rpy(R, exact: bool = False) -> np.ndarray:
     """Rotations (..., 3, 3) -> (roll, pitch, yaw) (..., 3) rad with R = Rz(yaw) Ry(pitch) Rx(roll).
 
-    Accurate to rounding also near pitch = +-pi/2: yaw from the first column, then
-    roll from what is left after undoing yaw and pitch (at gimbal lock yaw = 0).
+    Roll comes from the last row, which loses digits as pitch nears +-pi/2 (an
+    error of about 1e-16 / cos(pitch)); at gimbal lock roll is 0 and yaw carries
+    the rotation. ``exact=True`` (the URDF export) is accurate to rounding also
+    there: roll from what is left after undoing yaw and pitch (at the lock yaw = 0).
+    The two agree to rounding away from the lock; the default keeps the values the
+    networks' pose inputs have always had, to the last bit.
 
     >>> rotation_to_rpy(np.eye(3)) + 0.0
     array([0., 0., 0.])
@@ -23,9 +27,14 @@ def rotation_to_rpy(R) -> np.ndarray:
     R = check_array(R, "R", (..., 3, 3), what="rotations")
     c = np.hypot(R[..., 0, 0], R[..., 1, 0])
     pitch = np.arctan2(-R[..., 2, 0], c)
-    yaw = np.where(c > 1e-300, np.arctan2(R[..., 1, 0], R[..., 0, 0]), 0.0)
-    rest = np.swapaxes(rpy_to_rotation(np.stack([0 * c, pitch, yaw], -1)), -1, -2) @ R  # Rx(roll)
-    return np.stack([np.arctan2(rest[..., 2, 1], rest[..., 1, 1]), pitch, yaw], axis=-1)
+    if exact:
+        yaw = np.where(c > 1e-300, np.arctan2(R[..., 1, 0], R[..., 0, 0]), 0.0)
+        rest = np.swapaxes(rpy_to_rotation(np.stack([0 * c, pitch, yaw], -1)), -1, -2) @ R  # Rx(roll)
+        return np.stack([np.arctan2(rest[..., 2, 1], rest[..., 1, 1]), pitch, yaw], axis=-1)
+    lock = c < 1e-12
+    roll = np.where(lock, 0.0, np.arctan2(R[..., 2, 1], R[..., 2, 2]))
+    yaw = np.where(lock, np.arctan2(-R[..., 0, 1], R[..., 1, 1]), np.arctan2(R[..., 1, 0], R[..., 0, 0]))
+    return np.stack([roll, pitch, yaw], axis=-1)
 
 
 def rpy_to_rotation(rpy) -> np.ndarray:

@@ -69,7 +69,7 @@ def _fmt(x: float) -> str:
 
 def _origin(T, indent: str) -> str:
     xyz = " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3])
-    rpy = " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3]))
+    rpy = " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3], exact=True))
     return f'{indent}<origin xyz="{xyz}" rpy="{rpy}"/>\n'
 
 
@@ -513,7 +513,7 @@ def _into_template(robot: SerialRobot, template, name, effort, velocity) -> str:
         if j is joints[-1] and j.get("type") == "fixed":
             T = np.linalg.inv(pose @ np.linalg.inv(T)) @ F[-1] @ robot.flange    # the new tip
         origin.set("xyz", " ".join(_fmt(v / MM_PER_M) for v in T[:3, 3]))
-        origin.set("rpy", " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3])))
+        origin.set("rpy", " ".join(_fmt(v) for v in rotation_to_rpy(T[:3, :3], exact=True)))
     if joints[-1].get("type") != "fixed":
         raise ValueError(f"template: {label} ends in a moving joint; robocal needs a fixed "
                          "joint to the tool frame (e.g. tool0) to carry the calibrated flange")

@@ -419,7 +419,7 @@ class Variants:
         """``(header, rows)``: the paper's 0.73 under each reading of its unit beside our best networks."""
         s, rows = self.setup, []
         for reading, r in paper_mse_readings().items():
-            rows.append([f"paper, best GA-tuned network, 0.73 read as {reading}", f"{r['rms']:.2f}",
+            rows.append([f"paper, best GA-tuned network, {paper.NETWORK_SEARCH_BEST_MSE} read as {reading}", f"{r['rms']:.2f}",
                          f"{r['axis']:.3g}"])
         for w, v in self.chosen.items():
             t = self.rows[w, v]["test"]

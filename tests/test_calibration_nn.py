@@ -41,19 +41,55 @@ def test_lowers_test_error(split):
     assert informed.info["model_informed"]
 
 
-def test_paper_network_converges_by_default():
-    """The paper's mapping P_i -> P_m, 2 x 50 tanh, 315 poses: stops on its own plateau."""
-    data = robocal.make_dataset(ROBOT, TRUE, 366, rng=4)
-    train, test = paper_split(data, rng=5)
-    res = robocal.calibrate(ROBOT, train.q, train.measured_position, method="nn",
-                            inputs="pose", output="pose", hidden=(50, 50), rng=0)
-    assert res.info["stop_reason"] == "plateau"
-    best = res.info["best_epoch"]
-    assert len(res.history["train_mse"]) - best - 1 == res.info["config"].patience
-    assert res.info["n_holdout"] == round(0.15 * 315)
-    assert res.info["n_train"] == 315
-    # the kept weights are the holdout minimum, not the last epoch
-    assert res.history["holdout_mse"][best] == np.nanmin(res.history["holdout_mse"])
+@pytest.fixture(scope="module")
+def paper_data():
+    """The paper's 366 poses, 315 for training and 51 for testing."""
+    return paper_split(robocal.make_dataset(ROBOT, TRUE, 366, rng=4), rng=5)
+
+
+def check_stop_rule(res, cap):
+    """The stop is the rule's or the cap's, as the history shows, and the kept weights are the holdout best."""
+    hold, best = res.history["holdout_mse"], res.info["best_epoch"]
+    cfg = res.info["config"]
+    assert res.info["n_holdout"] == round(cfg.holdout * res.info["n_train"])
+    # the kept weights: below every earlier epoch, and no later epoch better by min_delta
+    assert (hold[:best] > hold[best]).all()
+    assert (hold[best + 1:] >= hold[best] * (1 - cfg.min_delta)).all()
+    if res.info["stop_reason"] == "plateau":             # `patience` epochs without such a gain
+        assert len(hold) - best - 1 == cfg.patience
+    else:
+        assert res.info["stop_reason"] == "max_epochs" and len(hold) == cap
+
+
+def test_default_network_converges_over_seeds(paper_data):
+    """The default network (joints -> residual) stops on its plateau, far before its cap, on every seed."""
+    train, test = paper_data
+    for seed in range(3):
+        res = calibrate_nn(ROBOT, train.q, train.measured_position, rng=seed)
+        cap = res.info["config"].epochs
+        assert res.info["stop_reason"] == "plateau", seed
+        assert res.info["best_epoch"] < 0.05 * cap, seed
+        check_stop_rule(res, cap)
+        before = rms(test.ideal_position, test.measured_position)
+        assert rms(res.predict(test.q), test.measured_position) < 0.5 * before, seed
+
+
+def test_paper_mapping_over_seeds(paper_data):
+    """The paper's mapping P_i -> P_m (2 x 50 tanh) over the whole range, three seeds.
+
+    Where it stops is not asked: its held-out curve has long flat stretches, and whether
+    one of them outlasts `patience` can hinge on rounding (inputs changed in their last
+    digit moved seed 0 from a plateau at epoch 277 to the cap). What holds on every seed
+    is the rule itself and the finding: it ends near the uncorrected error.
+    """
+    train, test = paper_data
+    before = rms(test.ideal_position, test.measured_position)
+    cap = 600
+    for seed in range(3):
+        res = calibrate_nn(ROBOT, train.q, train.measured_position, inputs="pose", output="pose",
+                           hidden=(50, 50), epochs=cap, rng=seed)
+        check_stop_rule(res, cap)
+        assert 0.85 * before < rms(res.predict(test.q), test.measured_position) < 1.05 * before, seed
 
 
 def test_paper_adam_training_does_not_freeze():

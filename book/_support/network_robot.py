@@ -154,9 +154,42 @@ def paper_network(tr, te, config, seed: int) -> dict:
     pred_test = net.predict(x_test)[:, :3]
     return {"net": net, "curve": np.array(curve), "seconds": seconds, "stop": h.stop_reason,
             "epochs": h.epochs, "best_epoch": h.best_epoch, "pred_test": pred_test,
+            "late_gain": late_gain(h.holdout_mse_axis_mm2, config.patience),
             "train": rms(net.predict(x[fit])[:, :3], tr.measured_position[fit]),
             "val": rms(net.predict(x[held])[:, :3], tr.measured_position[held]),
             "test": rms(pred_test, te.measured_position)}
+
+
+def late_gain(holdout_mse, window: int) -> float:
+    """Relative fall of the best held-out MSE over the last ``window`` epochs of a training.
+
+    Below the stopping rule's ``min_delta`` on a plateau stop; at the epoch cap it is the rate at
+    which the training was still improving (0.01: 1 % in the last ``window`` epochs).
+
+    >>> round(late_gain([4.0, 2.0, 1.0, 0.9], 2), 3)
+    0.55
+    >>> late_gain([1.0, 1.0, 1.0], 5)
+    0.0
+    """
+    h = np.asarray(holdout_mse, dtype=float)
+    if len(h) <= window:
+        return 0.0
+    before, after = np.min(h[:-window]), np.min(h)
+    return float(1.0 - after / before)
+
+
+def stops_md(runs: dict, configs: dict) -> str:
+    """One sentence on how the trainings of ``runs`` ended: on the rule, or at the cap still improving."""
+    capped = [(w, t) for (w, t), r in runs.items() if r["stop"] != "plateau"]
+    if not capped:
+        return ("Every training stopped on the rule: its held-out error went `patience` epochs (the table's "
+                "column) without a new best, while the error on the fitted rows may still fall.")
+    parts = [f"{TRAINER_NAMES[t]} in the {'small volume' if w == 'box' else 'whole range'} reached its cap of "
+             f"{configs[t].epochs} epochs with the best held-out error still falling by "
+             f"{100 * runs[w, t]['late_gain']:.2g} % over its last {configs[t].patience}"
+             for w, t in capped]
+    return (f"{len(runs) - len(capped)} of the {len(runs)} trainings stopped on the rule; "
+            + "; ".join(parts) + ", so that training is cut by its cap, not converged.")
 
 
 @dataclass
@@ -242,12 +275,13 @@ def paper_networks(s: Setup, configs: dict, seed: int, progress: bool = True) ->
     for w, t in _progress([(w, t) for w in SETTINGS for t in TRAINERS], "paper networks", progress):
         runs[w, t] = paper_network(*s.splits[w], configs[t], seed=seed)
     values = {"nn_holdout_pct": 100 * configs["adam"].holdout,
-              "nn_adam_patience": configs["adam"].patience, "nn_lbfgs_patience": configs["lbfgs"].patience}
+              "nn_adam_patience": configs["adam"].patience, "nn_lbfgs_patience": configs["lbfgs"].patience,
+              "nn_adam_cap": configs["adam"].epochs, "nn_lbfgs_cap": configs["lbfgs"].epochs}
     for (w, t), r in runs.items():
         key = f"nn_fig2_{w}_{t}"
         values.update({f"{key}_{k}": r[k] for k in ("train", "val", "test", "seconds")})
         values.update({f"{key}_mse_axis": r["test"] ** 2 / 3, f"{key}_ratio": s.before[w] / r["test"],
-                       f"{key}_stop": r["stop"], f"{key}_epochs": r["epochs"],
+                       f"{key}_stop": r["stop"], f"{key}_epochs": r["epochs"], f"{key}_late_gain": r["late_gain"],
                        f"{key}_best_epoch": r["best_epoch"]})
     below = []   # fraction of the epochs both ran at which L-BFGS is below Adam on the test poses
     for w in SETTINGS:
@@ -255,6 +289,7 @@ def paper_networks(s: Setup, configs: dict, seed: int, progress: bool = True) ->
         n = min(len(a), len(b))
         below.append(float(np.mean(b[:n, 2] < a[:n, 2])))
     values["nn_lbfgs_below_adam"] = min(below)
+    values["nn_stops_md"] = stops_md(runs, configs)
     return PaperNetworks(s, configs, runs, values)
 
 

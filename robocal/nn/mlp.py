@@ -295,7 +295,7 @@ class TrainingHistory:
     best_epoch : int
         Epoch whose weights were kept (the last one without a holdout).
     stop_reason : str
-        ``"plateau"`` (the holdout MSE stopped improving: converged),
+        ``"plateau"`` (the holdout MSE went ``patience`` epochs without a ``min_delta`` gain),
         ``"max_epochs"`` (the cap came first), ``"no_holdout"`` (``holdout=0``:
         all epochs run) or ``"diverged"`` (a non-finite loss; the best weights
         before it are kept).

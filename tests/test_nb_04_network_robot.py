@@ -39,7 +39,7 @@ def test_settings_and_paper_numbers(glued):
 
 
 @pytest.mark.notebook
-def test_paper_network_converges_with_train_and_test_errors(glued):
+def test_paper_network_stops_with_train_and_test_errors(glued):
     for w in SETTINGS:
         for t in TRAINERS:
             key = f"nn_fig2_{w}_{t}"

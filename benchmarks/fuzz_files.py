@@ -139,7 +139,7 @@ def fingerprint(kind: str, value):
                                           "temperature", "timestamp", "position_std",
                                           "orientation_std"))
     if kind == "result":
-        return json.dumps(rio.encode(value), sort_keys=True)
+        return json.dumps(rio.to_dict(value), sort_keys=True)
     r = value
     return ("robot", r.mdh.tobytes(), r.base.tobytes(), r.flange.tobytes(), r.limits.tobytes(),
             r.joint_sign.tobytes(), r.name)

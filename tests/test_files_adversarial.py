@@ -224,7 +224,7 @@ def test_a_bom_and_crlf_read_the_same(tmp_path, kind):
     f.write_bytes(b"\xef\xbb\xbf" + data.replace(b"\r\n", b"\n").replace(b"\n", b"\r\n"))
     after = _read(kind, f)
     if kind == "result":
-        assert json.dumps(robocal.calibration.persistence.encode(before)) == json.dumps(robocal.calibration.persistence.encode(after))
+        assert json.dumps(before.to_dict()) == json.dumps(after.to_dict())
     else:
         np.testing.assert_array_equal(getattr(before, "q", getattr(before, "mdh", None)),
                                       getattr(after, "q", getattr(after, "mdh", None)))

@@ -174,7 +174,7 @@ def test_network_results_round_trip(tmp_path, dtype):
 def test_unsupported_torch_layers_are_named():
     import torch
     with pytest.raises(ValueError, match=r"net\[1\]: cannot save a torch layer of type Dropout"):
-        rio.encode(torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.Dropout()), "net")
+        rio.Network().dump(torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.Dropout()), "net")
 
 
 def test_save_refuses_overwrite_and_keeps_old_file_on_failure(tmp_path):
@@ -209,11 +209,13 @@ def test_load_refuses_foreign_files(tmp_path):
         robocal.save_result({"a": 1}, tmp_path / "y.json")
 
 
-def test_encode_decode_values():
+def test_free_values_round_trip():
     values = {"a": np.array([[1.0, np.nan], [np.inf, -np.inf]]), "b": (1, "x", None),
-              "c": {1: np.int64(3)}, "d": [True, 2.5], "e": np.arange(3, dtype=np.int32)}
-    text = json.dumps(rio.encode(values), allow_nan=False)
-    assert_same(rio.decode(json.loads(text)), {**values, "c": {1: 3}})
+              "c": {"k": np.int64(3)}, "d": [True, 2.5], "e": np.arange(3, dtype=np.int32)}
+    text = json.dumps(rio.value_out(values), allow_nan=False)
+    assert_same(rio.Free().load(json.loads(text), "v"), {**values, "c": {"k": 3}})
+    with pytest.raises(ValueError, match=r"v\['c'\]\[1\]: cannot save this key"):
+        rio.value_out({"c": {1: 3}}, "v")
 
 
 def _cv_result():

@@ -122,3 +122,90 @@ def test_a_table_that_does_not_match_its_robot_is_refused_on_load(lm_file, tmp_p
     (tmp_path / "r.json").write_text(json.dumps(doc))
     with pytest.raises(robocal.FileFormatError, match=r"result\.errors.*does not match"):
         robocal.load_result(tmp_path / "r.json")
+
+
+def test_every_schema_names_every_field_of_its_class():
+    """A field added to a class but not to its schema would silently not be saved."""
+    import dataclasses
+    for name, schema in persistence.SAVED_TYPES.items():
+        cls = persistence.saved_type(name)
+        assert [f.name for f in schema.fields] == \
+            [f.name for f in dataclasses.fields(cls) if f.init], name
+
+
+def _loaded(method):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return robocal.load_result(DATA / f"{method}.json")
+
+
+@pytest.mark.parametrize("method", sorted(EXPECTED["methods"]))
+def test_to_dict_from_dict_round_trip_predicts_the_same(method):
+    """Each result type through its own to_dict / from_dict (as JSON text): the same
+    predictions and nominal positions to 1e-12 mm, and the same document again."""
+    result = _loaded(method)
+    d = json.loads(json.dumps(result.to_dict(), allow_nan=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        back = type(result).from_dict(d)
+    assert type(back) is type(result)
+    np.testing.assert_allclose(back.predict(Q), result.predict(Q), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(back.predict(Q), EXPECTED["methods"][method]["predict"],
+                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(back.nominal.fk(Q), result.nominal.fk(Q), rtol=0, atol=1e-12)
+    assert back.to_dict() == d
+
+
+def test_a_joint_map_round_trips_through_its_schema():
+    c = np.zeros((6, 3, 2))
+    c[1, 2, 0] = 3e-4
+    jmap = robocal.calibration.JointMap(c, np.array([[-3.0] * 6, [3.0] * 6]))   # (lo, hi)
+    back = persistence.from_dict(json.loads(json.dumps(persistence.to_dict(jmap))))
+    r = robocal.ur10()
+    np.testing.assert_allclose(back.predict(r, Q), jmap.predict(r, Q), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(back.joint_range, jmap.joint_range)
+
+
+def test_an_old_network_file_reads_its_old_field_names():
+    """robocal 0.1 stored the network's output as ``target`` and its training history as
+    ``val_mse``, ``train_mse``, ``holdout_mse``: read under today's names."""
+    old = json.loads((DATA / "nn.json").read_text())["result"]["fields"]
+    stored = old["network"]["fields"]["history"]["fields"]
+    result = _loaded("nn")
+    assert result.output == old["target"]
+    for name in ("val_mse", "train_mse", "holdout_mse"):
+        np.testing.assert_array_equal(getattr(result.network.history, f"{name}_axis_mm2"),
+                                      stored[name]["__ndarray__"])
+
+
+@pytest.mark.parametrize("method, path, value, match", [
+    ("lm", ("errors", "__ndarray__", 0), {"__float__": "nan"}, r"result\.errors\): NaN/inf"),
+    ("nn", ("network", "fields", "x_normalizer", "fields", "low", "dtype"), "int64",
+     r"result\.network\.x_normalizer\.low\): array value 0: expected a number of dtype int64"),
+    ("nn", ("network", "fields", "config", "fields", "hidden", "__tuple__", 0), "50",
+     r"result\.network\.config\.hidden\[0\]\): expected int, got str"),
+    ("hybrid_cv", ("choice", "fields", "candidates", "dtype"), "float64",
+     r"result\.choice\.candidates\): expected a 1-D array of dtype kind 'iu'"),
+    ("geometric", ("info", "identified", "fields", "status"), [1],
+     r"result\.info\['identified'\]\.status\): expected dict, got list"),
+])
+def test_a_corrupted_field_is_named_with_the_file(method, path, value, match, tmp_path):
+    doc = json.loads((DATA / f"{method}.json").read_text())
+    obj = doc["result"]["fields"]
+    for k in path[:-1]:
+        obj = obj[k]
+    obj[path[-1]] = value
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(doc))
+    with pytest.raises(robocal.FileFormatError, match=match) as e:
+        robocal.load_result(f)
+    assert str(e.value).startswith(str(f)) and "not a robocal result" in str(e.value)
+    with pytest.raises(ValueError, match=match):            # the same from the dict
+        robocal.calibration.persistence.from_dict(doc["result"])
+
+
+def test_from_dict_refuses_another_result_type():
+    d = _loaded("lm").to_dict()
+    with pytest.raises(ValueError, match=r"field result\): expected a NNCalibrationResult, "
+                                         r"got a CalibrationResult"):
+        robocal.NNCalibrationResult.from_dict(d)

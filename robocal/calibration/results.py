@@ -101,6 +101,19 @@ class ResultContract:
                 f"train_mse_mm2={s['train_mse_mm2']:.4g}, frames={s['frames']!r}, "
                 f"seconds={s['seconds']:.3g})")
 
+    def to_dict(self) -> dict:
+        """JSON values, as a result file stores them: each field as its schema in
+        :data:`robocal.calibration.persistence.SAVED_TYPES` says."""
+        from .persistence import to_dict
+        return to_dict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "result"):
+        """Inverse of :meth:`to_dict`, each field checked once; ``ValueError`` naming the
+        field path (from ``where``) of what is wrong."""
+        from .persistence import from_dict
+        return from_dict(d, where, cls.__name__)
+
     def report(self, q, measured):
         """Accuracy of this model on poses ``q`` (N, n) rad against ``measured``
         (N, 3) mm positions or (N, 4, 4) poses: :func:`robocal.calibration.report.model_report`."""

@@ -3,7 +3,8 @@
 :func:`robocal.save_result` writes results as JSON; a network
 (``torch.nn.Sequential`` of ``Linear`` layers and the activations of
 :data:`robocal.nn.mlp.ACTIVATIONS`) is stored layer by layer, weights and biases
-as arrays, and rebuilt with the same dtype on loading. Other torch modules
+as arrays (:mod:`robocal.calibration.persistence` writes them), and rebuilt with
+the same dtype on loading. Other torch modules
 are refused with the path of the value.
 """
 from __future__ import annotations
@@ -17,15 +18,14 @@ from .mlp import ACTIVATIONS
 _ACTIVATION_CLASSES = {cls.__name__: cls for cls in ACTIVATIONS.values()}
 
 
-def sequential_out(model: torch.nn.Sequential, where: str, array_out) -> dict:
-    """A ``Sequential`` -> ``{"__torch_sequential__": [layer, ...]}``.
-
-    ``array_out(array, where)`` encodes the weight and bias arrays.
+def sequential_out(model: torch.nn.Sequential, where: str) -> list:
+    """A ``Sequential`` -> ``[{layer type: parameters}, ...]``, weights and biases as numpy
+    arrays (``where``: the value's path, for the error a layer of another type raises).
     """
     layers = []
     for k, layer in enumerate(model):
         if isinstance(layer, torch.nn.Linear):
-            params = {name: array_out(p.detach().cpu().numpy(), f"{where}[{k}].{name}")
+            params = {name: p.detach().cpu().numpy()
                       for name, p in (("weight", layer.weight), ("bias", layer.bias))
                       if p is not None}
             layers.append({"Linear": params})
@@ -36,11 +36,11 @@ def sequential_out(model: torch.nn.Sequential, where: str, array_out) -> dict:
             raise ValueError(f"{where}[{k}]: cannot save a torch layer of type "
                              f"{type(layer).__qualname__} (Linear and "
                              f"{sorted(_ACTIVATION_CLASSES)} only)")
-    return {"__torch_sequential__": layers}
+    return layers
 
 
-def sequential_in(layers: list, array_in) -> torch.nn.Sequential:
-    """Inverse of :func:`sequential_out` (``array_in`` decodes arrays).
+def sequential_in(layers: list) -> torch.nn.Sequential:
+    """Inverse of :func:`sequential_out`.
 
     Refuses (``ValueError`` naming the layer) anything :func:`sequential_out`
     does not write: unknown layer types or keys, weights that are not 2-D
@@ -61,7 +61,7 @@ def sequential_in(layers: list, array_in) -> torch.nn.Sequential:
             if unknown or "weight" not in params:
                 raise ValueError(f"stored network layer {k}: a Linear layer has a weight and "
                                  f"optionally a bias, got keys {sorted(params)}")
-            weight = array_in(params["weight"])
+            weight = params["weight"]
             if not isinstance(weight, np.ndarray) or weight.ndim != 2 or \
                     weight.dtype.kind != "f" or 0 in weight.shape:
                 raise ValueError(f"stored network layer {k}: weight: expected a 2-D float "
@@ -72,7 +72,6 @@ def sequential_in(layers: list, array_in) -> torch.nn.Sequential:
             width = weight.shape[0]
             bias = params.get("bias")
             if bias is not None:
-                bias = array_in(bias)
                 if not isinstance(bias, np.ndarray) or bias.shape != (weight.shape[0],) or \
                         bias.dtype != weight.dtype:
                     raise ValueError(f"stored network layer {k}: bias: expected shape "

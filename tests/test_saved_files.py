@@ -134,9 +134,7 @@ def test_every_schema_names_every_field_of_its_class():
 
 
 def _loaded(method):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return robocal.load_result(DATA / f"{method}.json")
+    return _loaded_from(DATA / f"{method}.json")
 
 
 @pytest.mark.parametrize("method", sorted(EXPECTED["methods"]))
@@ -174,8 +172,10 @@ def test_an_old_network_file_reads_its_old_field_names():
     result = _loaded("nn")
     assert result.output == old["target"]
     for name in ("val_mse", "train_mse", "holdout_mse"):
+        values = [float(v["__float__"]) if isinstance(v, dict) else v    # NaN as a marker
+                  for v in stored[name]["__ndarray__"]]
         np.testing.assert_array_equal(getattr(result.network.history, f"{name}_axis_mm2"),
-                                      stored[name]["__ndarray__"])
+                                      values)
 
 
 @pytest.mark.parametrize("method, path, value, match", [
@@ -209,3 +209,21 @@ def test_from_dict_refuses_another_result_type():
     with pytest.raises(ValueError, match=r"field result\): expected a NNCalibrationResult, "
                                          r"got a CalibrationResult"):
         robocal.NNCalibrationResult.from_dict(d)
+
+
+def test_a_free_value_this_version_no_longer_reads_says_how_to_convert_it(tmp_path):
+    doc = json.loads((DATA / "lm.json").read_text())
+    doc["result"]["fields"]["info"]["source"] = {"__path__": "/data/run1.csv"}
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    with pytest.raises(robocal.FileFormatError, match=r"result\.info\['source'\]\).*__path__"
+                                                      r".*write the text"):
+        robocal.load_result(tmp_path / "p.json")
+    doc["result"]["fields"]["info"]["source"] = "/data/run1.csv"       # converted: loads
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    assert _loaded_from(tmp_path / "p.json").info["source"] == "/data/run1.csv"
+
+
+def _loaded_from(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return robocal.load_result(path)

@@ -275,8 +275,10 @@ class Table(Free):
     def load(self, v, where, depth=0):
         if not isinstance(v, dict):
             raise _Bad(where, f"expected dict, got {_kind(v)}")
-        if any(k.startswith("__") for k in v):
-            raise _Bad(where, f"unknown stored object with keys {sorted(v)}")
+        if any(k.startswith("__") for k in v):      # earlier versions also wrote these two
+            raise _Bad(where, f"unknown stored object with keys {sorted(v)} (to convert a "
+                              "{'__path__': text} write the text, an {'__items__': [[key, "
+                              "value], ...]} a dict of string keys)")
         return {k: (self.known or {}).get(k, self.item).load(x, f"{where}[{k!r}]", depth + 1)
                 for k, x in v.items()}
 

@@ -123,8 +123,8 @@ def _float_in(v, where) -> float:
 def _array_out(a: np.ndarray, where):
     if a.dtype.kind not in "biuf":
         raise ValueError(f"{where}: cannot save an array of dtype {a.dtype}")
-    values = a.astype(float) if a.dtype.kind == "f" else a
-    flat = [_float_out(float(v)) if a.dtype.kind == "f" else v.item() for v in values.ravel()]
+    flat = [_float_out(v) for v in a.astype(float).ravel().tolist()] if a.dtype.kind == "f" \
+        else a.ravel().tolist()
     return {"__ndarray__": flat, "dtype": str(a.dtype), "shape": list(a.shape)}
 
 
@@ -304,6 +304,14 @@ class Record(Free):
 
     def load(self, v, where, depth=0):
         return _record_in(v, where, self.name)
+
+
+@dataclass(frozen=True)
+class Curve(Free):
+    """A ``history`` entry: a 1-D numeric array, or a list of numbers (some fits keep one)."""
+
+    def load(self, v, where, depth=0):
+        return (Seq(FLOAT, list) if isinstance(v, list) else Array("fiu", 1)).load(v, where)
 
 
 @dataclass(frozen=True)
@@ -621,7 +629,7 @@ def _check_joint_map(obj, where):
 
 STR, INT, FLOAT, BOOL = Scalar(str), Scalar(int), Scalar(float), Scalar(bool)
 FLOATS, MATRIX, INTS = Array("f", 1), Array("f", 2), Array("iu", 1)
-NAMES, SIZES, ROBOT, HISTORY = Seq(STR), Seq(INT), Record("SerialRobot"), Table(Array("fiu", 1))
+NAMES, SIZES, ROBOT, HISTORY = Seq(STR), Seq(INT), Record("SerialRobot"), Table(Curve())
 #: A result's ``info``: the entries robocal writes, by kind (checked where present), and free
 #: values beside them.
 INFO = Table(Free(), {
@@ -714,13 +722,8 @@ SAVED_TYPES = MappingProxyType({
 
 
 def _check_usable(obj, where="result"):
-    """A rebuilt result must answer what it is for: ``train_mse`` and ``predict``."""
-    if isinstance(getattr(type(obj), "train_mse", None), property):
-        try:
-            float(obj.train_mse)
-        except (KeyError, IndexError, TypeError, ValueError, AttributeError) as e:
-            raise _Bad(f"{where}.history", f"no final train_mse ({type(e).__name__}: {e})") \
-                from None
+    """A rebuilt result must predict positions (its ``train_mse`` the checks of ``history``
+    and ``info`` ensure)."""
     robot = getattr(obj, "robot", None)
     if callable(getattr(obj, "predict", None)) and hasattr(robot, "limits"):
         q = np.clip(robot.limits.mean(axis=1) + [[-0.1], [0.1]], robot.limits[:, 0],

@@ -102,8 +102,7 @@ class ResultContract:
                 f"seconds={s['seconds']:.3g})")
 
     def to_dict(self) -> dict:
-        """JSON values, as a result file stores them: each field as its schema in
-        :data:`robocal.calibration.persistence.SAVED_TYPES` says."""
+        """JSON values, as a result file stores them (:mod:`robocal.calibration.persistence`)."""
         from .persistence import to_dict
         return to_dict(self)
 

@@ -41,12 +41,10 @@ Calibration results (:func:`save_result`, :func:`load_result`)
 A result is written as readable JSON: a ``summary`` block for people (method,
 robot, the identified errors by name, their uncertainties and the frames when
 the method reports them, your own data summary) and a ``result`` block, the
-result's :meth:`~robocal.CalibrationResult.to_dict`: ``{"__dataclass__": type
-name, "fields": {...}}`` with every field its type's schema in
-:data:`SAVED_TYPES` names (the robot, the error table, the networks of the "nn"
-and "hybrid" results layer by layer, :mod:`robocal.nn.serialize`, histories,
-``info`` dicts) so that :func:`load_result` rebuilds it. Arrays keep dtype and
-shape, NaN and infinities are kept. An existing file is never overwritten unless
+result's :meth:`~robocal.CalibrationResult.to_dict`: every field its type's schema
+in :data:`SAVED_TYPES` names (robots, error tables, networks layer by layer,
+histories, ``info``), from which :func:`load_result` rebuilds it. Arrays keep
+dtype and shape, NaN and infinities are kept. An existing file is never overwritten unless
 ``overwrite=True``; the file is written to a temporary file and then renamed,
 so a failure never leaves a half-written file or loses the one saved before.
 New files get the usual mode (0666 less the umask). A damaged or tampered
@@ -364,12 +362,8 @@ def to_dict(obj, where="result") -> dict:
 
 
 def from_dict(d, where="result", expected=None):
-    """Inverse of :func:`to_dict`, for a value of the saved type ``expected`` (default: any).
-
-    Every field is checked once, as its schema says; ``ValueError``
-    ``"not a robocal result (field result.errors): ..."`` names the field path of
-    anything :func:`to_dict` does not write.
-    """
+    """Inverse of :func:`to_dict` for the saved type ``expected`` (default: any), each field
+    checked once: ``ValueError`` ``"not a robocal result (field result.errors): ..."``."""
     try:
         return _record_in(d, where, expected)
     except _Bad as e:

@@ -76,6 +76,11 @@ def _value(data: dict):
         return text
 
 
+def plain_value(text: str):
+    """Python value of a glued ``text/plain`` (literal if possible, else the text)."""
+    return _value({"text/plain": text})
+
+
 def glued(nb) -> dict:
     """Every ``glue``-d value in an executed notebook, by name."""
     out = {}

@@ -5,13 +5,16 @@ the checks are that every measurement produced a sensible number, that the
 race histories behave, and that every pytest node id the page cites exists.
 """
 import ast
+import json
 import math
 import re
+import subprocess
+import sys
 
 import benchlib as bench
 import nbformat
 import pytest
-from nbtools import BOOK, ROOT, execute_notebook, run_notebook
+from nbtools import BOOK, ROOT, plain_value, run_notebook
 
 PAGE = BOOK / "10_appendix.ipynb"
 NODE_ID = re.compile(r"\b(tests/[\w/]+\.py)((?:::\w+)+)")
@@ -98,21 +101,30 @@ def test_the_live_mistakes_name_their_argument(glued):
 # --- determinism of whole pages ------------------------------------------------------------
 
 @pytest.mark.notebook
-@pytest.mark.parametrize("name", ["02_kr6_model", "06_data_density"])
-def test_a_notebook_run_twice_publishes_the_same_numbers(name, tmp_path):
-    """Two papermill runs of a page (fresh kernels, same parameters) glue identical values.
+@pytest.mark.parametrize("name, keys", [
+    ("02_kr6_model", None),
+    ("06_data_density", {"nb06_uncorrected", "nb06_density", "nb06_density_ratio", "nb06_n_test",
+                         "nb06_paper_net_ratio"}),
+])
+def test_a_page_recomputed_in_a_fresh_process_publishes_the_same_numbers(name, keys, tmp_path):
+    """A fresh interpreter (tests/recompute.py: its own hash seed, a fresh torch) calling the
+    page's helpers with its quick parameters gets exactly the numbers the page glued.
 
-    The first is the test run's own run of the page (nbtools.run_notebook), the
-    second a fresh kernel (nbtools.execute_notebook). The two pages publish no
-    wall-clock times; 06 trains networks (torch), 02 does not.
+    The page's side is the test run's one execution of it (nbtools.run_notebook);
+    the other side repeats the page's set-up and its helper calls, for chapter 2
+    every glued number (``keys`` None), for chapter 6 those of ``keys``: the data
+    of every volume and the paper's network trained again in each (torch), not
+    the whole study. The two pages publish no wall-clock times.
     """
-    (tmp_path / "first").mkdir()
-    (tmp_path / "second").mkdir()
-    first = run_notebook(name, tmp_path / "first")
-    second = execute_notebook(name, tmp_path / "second")
-    assert first and set(first) == set(second)
-    different = sorted(k for k in first if first[k] != second[k])
-    assert not different, f"{name}: values differ between two runs: {different}"
+    page = run_notebook(name, tmp_path)
+    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "recompute.py"), name],
+                          capture_output=True, text=True, cwd=ROOT, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    again = {k: plain_value(v) for k, v in json.loads(proc.stdout).items()}
+    assert set(again) == (set(page) if keys is None else keys)
+    different = sorted(k for k in again if again[k] != page[k])
+    assert not different, (f"{name}: recomputed values differ from the page's: "
+                           + "; ".join(f"{k}: {page[k]!r} != {again[k]!r}" for k in different))
 
 
 # --- the reliability table: every node id must exist -------------------------------------

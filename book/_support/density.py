@@ -18,7 +18,7 @@ from robocal.calibration.results import position_errors
 from robocal.nn import mlp as N
 from robocal.parallel import run_tasks, task_seeds
 
-__all__ = ["DensityStudy", "density_study"]
+__all__ = ["DensityStudy", "density_study", "retrain"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +134,32 @@ def density_study(train_sets, test_sets, configs, sizes, rng=None, *, executor=N
     ((1, 1, 2), True)
     """
     t0 = time.perf_counter()
+    train_sets, test_sets, configs, sizes, shape = _checked(train_sets, test_sets, configs, sizes)
+    seeds = task_seeds(rng, shape)
+    tasks, names = [], []
+    for a, config in enumerate(configs):
+        for i in range(len(train_sets)):
+            for j, n in enumerate(sizes):
+                tasks.append(_task(train_sets, test_sets, configs, sizes, seeds, (a, i, j), num_threads))
+                names.append(f"configs[{a}] ({config.hidden}, {config.activation}), volume {i}, "
+                             f"{n} training poses")
+    records = run_tasks(_train_and_score, tasks, executor, names=names, num_threads=num_threads,
+                        callback=callback)
+
+    def gather(key, dtype):
+        out = np.empty(len(records), dtype=dtype)
+        out[:] = [r[key] for r in records]
+        return out.reshape(shape)
+
+    return DensityStudy(gather("test_mse", float), gather("train_mse", float),
+                        gather("holdout_mse", float), gather("epochs", int),
+                        gather("best_epoch", int), gather("stop_reason", object), seeds,
+                        gather("history", object), sizes, tuple(configs),
+                        time.perf_counter() - t0)
+
+
+def _checked(train_sets, test_sets, configs, sizes):
+    """The inputs of :func:`density_study` as lists and a tuple of sizes, checked; and the shape."""
     train_sets, test_sets, configs = list(train_sets), list(test_sets), list(configs)
     if not train_sets or len(test_sets) != len(train_sets):
         raise ValueError(f"train_sets, test_sets: expected one of each per volume (at least one), "
@@ -155,27 +181,47 @@ def density_study(train_sets, test_sets, configs, sizes, rng=None, *, executor=N
         bad = [n for n in sizes if not 2 <= n <= len(tr)]
         if bad:
             raise ValueError(f"sizes: {bad} outside [2, {len(tr)}], the training poses of volume {i}")
-    shape = (len(configs), len(train_sets), len(sizes))
-    seeds = task_seeds(rng, shape)
-    tasks, names = [], []
-    for a, config in enumerate(configs):
-        for i, (tr_all, te) in enumerate(zip(train_sets, test_sets)):
-            for j, n in enumerate(sizes):
-                tr = tr_all.subset(np.arange(n))
-                tasks.append((tr.ideal_position, tr.measured_position, te.ideal_position,
-                              te.measured_position, config, int(seeds[a, i, j]), num_threads))
-                names.append(f"configs[{a}] ({config.hidden}, {config.activation}), volume {i}, "
-                             f"{n} training poses")
-    records = run_tasks(_train_and_score, tasks, executor, names=names, num_threads=num_threads,
-                        callback=callback)
+    return train_sets, test_sets, configs, sizes, (len(configs), len(train_sets), len(sizes))
 
-    def gather(key, dtype):
-        out = np.empty(len(records), dtype=dtype)
-        out[:] = [r[key] for r in records]
-        return out.reshape(shape)
 
-    return DensityStudy(gather("test_mse", float), gather("train_mse", float),
-                        gather("holdout_mse", float), gather("epochs", int),
-                        gather("best_epoch", int), gather("stop_reason", object), seeds,
-                        gather("history", object), sizes, tuple(configs),
-                        time.perf_counter() - t0)
+def _task(train_sets, test_sets, configs, sizes, seeds, index, num_threads) -> tuple:
+    """Arguments of :func:`_train_and_score` for the network at ``index = (config, volume, size)``."""
+    a, i, j = index
+    tr, te = train_sets[i].subset(np.arange(sizes[j])), test_sets[i]
+    return (tr.ideal_position, tr.measured_position, te.ideal_position, te.measured_position,
+            configs[a], int(seeds[a, i, j]), num_threads)
+
+
+def retrain(train_sets, test_sets, configs, sizes, index, rng=None, *,
+            num_threads: int | None = 1) -> dict:
+    """One network of :func:`density_study` trained again, alone, exactly as the study trains it.
+
+    ``index`` is ``(config, volume, size)``, indices into the study's arrays;
+    the other arguments are those of the study. Returns that training's record:
+    ``test_mse``, ``train_mse``, ``holdout_mse`` (mm^2), ``epochs``,
+    ``best_epoch``, ``stop_reason`` and ``history``. With the same arguments its
+    numbers equal the study's at ``index`` (a check of a published study that
+    needs one training, not all of them).
+
+    Examples
+    --------
+    >>> import robocal
+    >>> robot = robocal.kr6r900()
+    >>> true = robot.with_errors(robocal.random_errors(robot, rng=0))
+    >>> tr, te = robocal.data.make_train_test(robot, true, 40, 20, rng=1)
+    >>> config = robocal.nn.mlp.LBFGS_CONFIG.replace(hidden=(4,), epochs=5)
+    >>> study = density_study([tr], [te], [config], [20, 40], rng=2)
+    >>> one = retrain([tr], [te], [config], [20, 40], (0, 0, 1), rng=2)
+    >>> bool(one["test_mse"] == study.test_mse[0, 0, 1])
+    True
+    """
+    train_sets, test_sets, configs, sizes, shape = _checked(train_sets, test_sets, configs, sizes)
+    try:
+        index = tuple(int(k) for k in index)
+    except (TypeError, ValueError):
+        raise ValueError(f"index: expected (config, volume, size) indices, got {index!r}") from None
+    if len(index) != 3 or not all(0 <= k < m for k, m in zip(index, shape)):
+        raise ValueError(f"index: expected (config, volume, size) within the study's shape {shape}, "
+                         f"got {index}")
+    return _train_and_score(*_task(train_sets, test_sets, configs, sizes, task_seeds(rng, shape),
+                                   index, num_threads))

@@ -42,15 +42,36 @@ def pytest_unconfigure(config):
         os.environ.pop(nbtools.CACHE_ENV, None)
 
 
+#: Notebook test files, heaviest first (each executes its chapter, at quick parameters, once):
+#: pytest-xdist hands whole files to the workers in the collection's order, each worker taking
+#: the next file when it is nearly done, so the longest start first and the two workers end
+#: together. The order is that of their executions' durations in a CI run; a notebook file not
+#: listed comes after these, before the other files.
+HEAVIEST_FIRST = (
+    "test_nb_04_network_robot.py",
+    "test_nb_01_planar.py",
+    "test_nb_06_data_density.py",
+    "test_nb_03_ga_calibration.py",
+    "test_nb_07_real_ur10.py",
+    "test_nb_08_beyond_the_paper.py",
+    "test_nb_07b_real_data_studies.py",
+    "test_nb_05_ga_networks.py",
+    "test_nb_10_appendix.py",
+    "test_nb_02_kr6_model.py",
+    "test_nb_09_summary.py",
+)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Files with notebook tests first (the longest work, started first on each
-    pytest-xdist worker), then the browser tests (their book is built from the
-    notebooks those tests executed), then the rest; each file's order kept."""
+    """Files with notebook tests first, heaviest first (:data:`HEAVIEST_FIRST`: the longest
+    work, started first on each pytest-xdist worker), then the browser tests (their book is
+    built from the notebooks those tests executed), then the rest; each file's order kept."""
     notebook_files = {item.path for item in items if item.get_closest_marker("notebook")}
+    weight = {name: i for i, name in enumerate(HEAVIEST_FIRST)}
 
     def rank(item):
         if item.path in notebook_files:
-            return 0
-        return 1 if item.get_closest_marker("browser") else 2
+            return 0, weight.get(item.path.name, len(weight))
+        return (1, 0) if item.get_closest_marker("browser") else (2, 0)
 
     items.sort(key=rank)

@@ -25,10 +25,12 @@ import functools
 import io
 import itertools
 import math
+import os
+import zlib
 
 from robocal._validate import check_int
 
-__all__ = ['figure_png', 'figure_widget']
+__all__ = ['figure_png', 'figure_widget', 'with_text']
 
 
 #: PNG text key: the smallest font size (points) of the figure's visible text.
@@ -41,11 +43,13 @@ WIDGET_CLASS = "robocal-figure-widget"
 MAX_FIGURES = 64
 
 
-def smallest_font_pt(fig) -> float:
+def smallest_font_pt(fig, drawn: bool = False) -> float:
     """Smallest font size (points) of the figure's visible, non-empty text.
 
     Titles, labels, tick labels, legends and annotations all count; ``nan``
-    when the figure has no text.
+    when the figure has no text. Tick labels get their text when the figure
+    is drawn, so it is drawn first, unless ``drawn`` says that it was just
+    drawn (saved) as it is.
 
     >>> import matplotlib.figure
     >>> fig = matplotlib.figure.Figure()
@@ -56,7 +60,8 @@ def smallest_font_pt(fig) -> float:
     """
     from matplotlib.text import Text
 
-    fig.draw_without_rendering()   # tick labels get their text when the figure is drawn
+    if not drawn:
+        fig.draw_without_rendering()   # tick labels get their text when the figure is drawn
     sizes, todo = [], [fig]
     while todo:  # visible artists only: a hidden axis hides its tick labels
         artist = todo.pop()
@@ -68,9 +73,10 @@ def smallest_font_pt(fig) -> float:
     return float(min(sizes)) if sizes else math.nan
 
 
-def text_metadata(fig, dpi: float) -> dict[str, str]:
-    """PNG text chunks recording the figure's smallest font size and the dpi."""
-    pt = smallest_font_pt(fig)
+def text_metadata(fig, dpi: float, drawn: bool = False) -> dict[str, str]:
+    """PNG text chunks recording the figure's smallest font size and the dpi
+    (``drawn``: see :func:`smallest_font_pt`)."""
+    pt = smallest_font_pt(fig, drawn)
     return {FONT_PT_KEY: "nan" if math.isnan(pt) else f"{pt:.3g}", DPI_KEY: f"{float(dpi):.6g}"}
 
 
@@ -105,14 +111,14 @@ def figure_png(fig, dpi: int = 100, colors: int | None = None) -> bytes:
     if not callable(getattr(fig, "savefig", None)):
         raise ValueError(f"fig: expected a matplotlib figure, got {type(fig).__name__}")
     dpi = check_int(dpi, "dpi", minimum=1)
-    meta = text_metadata(fig, dpi)
     buf = io.BytesIO()
     try:
-        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", metadata=meta)
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+        meta = text_metadata(fig, dpi, drawn=True)   # saving drew it: one drawing, not two
     finally:
         plt.close(fig)
     if colors is None:
-        return buf.getvalue()
+        return with_text(buf.getvalue(), meta)
     from PIL import Image, PngImagePlugin
 
     image = Image.open(io.BytesIO(buf.getvalue())).convert("RGB").quantize(int(colors))
@@ -122,6 +128,27 @@ def figure_png(fig, dpi: int = 100, colors: int | None = None) -> bytes:
     out = io.BytesIO()
     image.save(out, format="png", optimize=True, pnginfo=info)
     return out.getvalue()
+
+
+def with_text(png: bytes, text: dict[str, str]) -> bytes:
+    """PNG bytes with ``text`` added as tEXt chunks (after the header; Latin-1 keys and values).
+
+    >>> png = with_text(b"\\x89PNG\\r\\n\\x1a\\n" + _chunk(b"IHDR", bytes(13)) + _chunk(b"IEND", b""),
+    ...                 {DPI_KEY: "100"})
+    >>> png_text(png)
+    {'robocal:dpi': '100'}
+    """
+    if png[:8] != b"\x89PNG\r\n\x1a\n" or png[12:16] != b"IHDR":
+        raise ValueError("png: not PNG bytes (no PNG signature and header)")
+    end = 8 + 12 + int.from_bytes(png[8:12], "big")      # the signature, then the IHDR chunk
+    chunks = b"".join(_chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1"))
+                      for key, value in text.items())
+    return png[:end] + chunks + png[end:]
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    """One PNG chunk: length, type, data, CRC of type and data."""
+    return len(data).to_bytes(4, "big") + kind + data + zlib.crc32(kind + data).to_bytes(4, "big")
 
 
 def png_text(png: bytes) -> dict[str, str]:
@@ -150,12 +177,21 @@ def _print_with_text_sizes(print_figure, fig, *args, **kwargs):
     fmt = kwargs.get("format")
     if fmt is None and args and isinstance(args[0], str):
         fmt = args[0].rsplit(".", 1)[-1] if "." in args[0] else None
-    if fmt is not None and fmt.lower() == "png" and "metadata" not in kwargs:
-        dpi = kwargs.get("dpi") or fig.dpi
-        if dpi == "figure":
-            dpi = fig.dpi
-        kwargs["metadata"] = text_metadata(fig, dpi)
-    return print_figure(*args, **kwargs)
+    if fmt is None or fmt.lower() != "png" or "metadata" in kwargs or not args:
+        return print_figure(*args, **kwargs)
+    dpi = kwargs.get("dpi") or fig.dpi
+    if dpi == "figure":
+        dpi = fig.dpi
+    # printed once into memory, the record read off that drawing, then the PNG written out
+    target, buf = args[0], io.BytesIO()
+    result = print_figure(buf, *args[1:], **{**kwargs, "format": "png"})
+    png = with_text(buf.getvalue(), text_metadata(fig, dpi, drawn=True))
+    if isinstance(target, (str, os.PathLike)):
+        with open(target, "wb") as out:
+            out.write(png)
+    else:
+        target.write(png)
+    return result
 
 
 def record_text_sizes(fig) -> None:

@@ -1,6 +1,7 @@
 """Chapter 1 (planar robots) executes and reproduces the paper's Fig. 4 findings.
 
-The notebook runs at its quick parameters (one seed per number of links); the
+The notebook runs at its quick parameters (one seed per number of links, and a holdout stop
+of 25 steps without a 2 % improvement instead of 30 without 1 %); the
 assertions are the trends the chapter's text states, with tolerances.
 """
 import numpy as np

@@ -121,7 +121,10 @@ def test_a_page_recomputed_in_a_fresh_process_publishes_the_same_numbers(name, k
                           capture_output=True, text=True, cwd=ROOT, stdin=subprocess.DEVNULL)
     assert proc.returncode == 0, proc.stderr[-3000:]
     again = {k: plain_value(v) for k, v in json.loads(proc.stdout).items()}
-    assert set(again) == (set(page) if keys is None else keys)
+    expected = set(page) if keys is None else keys
+    assert set(again) == expected, (f"{name}: tests/recompute.py gives {sorted(set(again) - expected)} "
+                                    f"beyond, and lacks {sorted(expected - set(again))} of, the keys "
+                                    "it is to check (the page's glue changed? update it)")
     different = sorted(k for k in again if again[k] != page[k])
     assert not different, (f"{name}: recomputed values differ from the page's: "
                            + "; ".join(f"{k}: {page[k]!r} != {again[k]!r}" for k in different))

@@ -10,8 +10,8 @@
 
 The test suite runs on ``TEST_WORKERS`` pytest-xdist workers, one test file
 per worker at a time (``--dist loadfile``: a notebook's tests and its one
-execution stay together), notebook files first; ``-n 0`` after ``--`` runs
-it in one process.
+execution stay together), notebook files first, heaviest first
+(tests/conftest.py); ``-n 0`` after ``--`` runs it in one process.
 
 Each command creates ``.venv`` next to this file on first use and installs
 ``requirements.txt`` and ``requirements-bench.txt`` (the peers the appendix
@@ -62,12 +62,20 @@ def ensure_venv() -> None:
     digest = hashlib.sha256(req).hexdigest()
     if stamp.exists() and stamp.read_text() == digest:
         return
+    # --no-compile: no bytecode for the whole environment up front (some 14 000 files, over
+    # a minute of CPU); Python compiles a module the first time it is imported (a few hundred
+    # of them) and keeps that in the venv
     pip = [PY, "-m", "pip", "install", "-q", "--disable-pip-version-check",
-           "--progress-bar", "off"]
-    run([*pip, "-r", ROOT / "requirements.txt"])
-    # the peers of the appendix's comparisons, constrained so nothing replaces a pin (torch above all)
-    run([*pip, "-r", ROOT / "requirements-bench.txt", "-c", ROOT / "requirements.txt"])
-    run([*pip, "--no-deps", "-e", ROOT])
+           "--progress-bar", "off", "--no-compile"]
+    # one resolution: the pins and the peers of the appendix's comparisons, constrained by
+    # the pins so that no peer replaces one (torch above all)
+    run([*pip, "-r", ROOT / "requirements.txt", "-r", ROOT / "requirements-bench.txt",
+         "-c", ROOT / "requirements.txt"])
+    # robocal itself, built with the venv's setuptools (torch requires it) rather than in a
+    # fresh isolated build environment of its own
+    isolated = subprocess.run([PY, "-c", "import setuptools"], stdin=subprocess.DEVNULL,
+                              capture_output=True).returncode != 0
+    run([*pip, "--no-deps", *([] if isolated else ["--no-build-isolation"]), "-e", ROOT])
     stamp.write_text(digest)
 
 

@@ -50,13 +50,13 @@ def pytest_unconfigure(config):
 HEAVIEST_FIRST = (
     "test_nb_04_network_robot.py",
     "test_nb_01_planar.py",
+    "test_nb_10_appendix.py",         # executes chapter 2 too (its recompute check)
     "test_nb_06_data_density.py",
     "test_nb_03_ga_calibration.py",
     "test_nb_07_real_ur10.py",
     "test_nb_08_beyond_the_paper.py",
     "test_nb_07b_real_data_studies.py",
     "test_nb_05_ga_networks.py",
-    "test_nb_10_appendix.py",
     "test_nb_02_kr6_model.py",
     "test_nb_09_summary.py",
 )

@@ -38,6 +38,9 @@ from types import MappingProxyType
 import numba
 import numpy as np
 import torch
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 from . import mlp as N
 
@@ -49,6 +52,11 @@ LOSS_CODES = MappingProxyType({"mae": 0, "mse": 1, "huber": 2})
 OPT_CODES = MappingProxyType({"sgd": 0, "adam": 1, "adamw": 2, "rmsprop": 3})
 REASONS = ("plateau", "max_epochs", "no_holdout", "diverged")
 JIT = MappingProxyType({"cache": True, "nogil": True, "fastmath": False})
+# the activation pass: no zero-division checks (numpy's error model: inf / NaN, which no
+# division there can give) and fused multiply-adds, so that its loops vectorise; no other
+# fast-math flag (NaN and inf keep their meaning: they mark a diverged training)
+VECTOR = MappingProxyType({**JIT, "error_model": "numpy", "fastmath": {"contract"}})
+INLINE = MappingProxyType({**VECTOR, "inline": "always"})
 
 
 def compiled(config: N.NetworkConfig) -> bool:
@@ -56,54 +64,163 @@ def compiled(config: N.NetworkConfig) -> bool:
     return config.optimizer in OPT_CODES and config.dtype == "float64"
 
 
-@numba.njit(**JIT)
-def _log1p(x):
-    """``log(1 + x)`` for ``x >= 0`` within a few units in the last place: ``log(u)``
-    of the rounded ``u = 1 + x``, scaled by ``x / (u - 1)`` for the rounding of
-    ``u``. Half the time of libm's ``log1p``, which dominates a softplus network."""
-    u = 1.0 + x
-    if u == 1.0:
-        return x
-    return math.log(u) * (x / (u - 1.0))
+@intrinsic
+def _bits(typingctx, x):
+    """The bits of a float64 as an int64 (a bitcast, which vectorises)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.int64(types.float64), codegen
 
 
-@numba.njit(**JIT)
-def _act(code, z):
-    if code == 1:          # one exp instead of libm's tanh (3x slower), within 1e-16 of it
-        if z > 20.0 or z < -20.0:
-            return 1.0 if z > 0.0 else -1.0
-        return 1.0 - 2.0 / (math.exp(2.0 * z) + 1.0)
-    if code == 2:
-        return z if z > 0.0 else 0.0
-    if code == 3:
-        return 1.0 / (1.0 + math.exp(-z))
-    if code == 4:
-        return z if z > 0.0 else math.exp(z) - 1.0
-    if code == 5:
-        return z if z > 20.0 else _log1p(math.exp(z))
-    return z
+@intrinsic
+def _float(typingctx, i):
+    """The float64 whose bits are the int64 ``i``."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.int64), codegen
 
 
-@numba.njit(**JIT)
-def _act_der(code, z):
-    """Activation ``code`` at pre-activation ``z`` (as :func:`_act`) and its derivative
-    as torch's backward computes it, with one exp."""
-    if code == 1 or code == 3:
-        a = _act(code, z)
-        return a, (1.0 - a * a if code == 1 else (1.0 - a) * a)
-    if code == 2:
-        return (z, 1.0) if z > 0.0 else (0.0, 0.0)
-    if code == 4:
-        if z > 0.0:
-            return z, 1.0
-        e = math.exp(z)
-        return e - 1.0, e
-    if code == 5:
-        if z > 20.0:
-            return z, 1.0
-        e = math.exp(z)
-        return _log1p(e), e / (e + 1.0)
-    return z, 1.0
+_SHIFT = 6755399441055744.0                 # 1.5 * 2^52: x + _SHIFT rounds x to an integer
+_INV_LN2 = 1.4426950408889634
+_LN2_HI = 0.6931471803691238                # ln 2 in its leading 32 bits (n * _LN2_HI exact) ...
+_LN2_LO = 1.9082149292705877e-10            # ... and the rest
+_SQRT_HALF_BITS = 0x3FE6A09E667F3BCD        # the bits of sqrt(1/2)
+_EXPM1 = tuple(1.0 / math.factorial(k) for k in range(2, 14))    # expm1(r) = r + r^2/2! + .. + r^13/13!
+_ATANH = tuple(2.0 / (2 * j + 1) for j in range(1, 12))          # log(1+f) = 2s + s (2s^2/3 + 2s^4/5 ..)
+
+
+@numba.njit(**INLINE)
+def _exp_expm1(x):
+    """``exp(x)`` and ``expm1(x)`` from one polynomial, each within 1 ulp (2 ulp near
+    underflow, where exp rounds twice): ``x = n ln 2 + r`` with ``|r| <= ln 2 / 2``,
+    ``expm1(r)`` by its Taylor series to r^13 (truncation 1e-17 relative), ``2^n`` built
+    from its bits in two halves (so that exp overflows to inf and underflows through
+    the subnormals to 0 as libm's). NaN gives NaN. No libm call and no branch: a loop
+    over these vectorises (4 lanes on AVX2), some 5x faster than libm's exp."""
+    xs = -746.0 if x < -746.0 else x             # exp(-746) rounds to 0, exp(710) to inf
+    xs = 710.0 if xs > 710.0 else xs
+    xs = xs if xs == xs else 0.0                 # NaN: a harmless argument, the NaN put back below
+    t = xs * _INV_LN2 + _SHIFT
+    nf = t - _SHIFT
+    r = (xs - nf * _LN2_HI) - nf * _LN2_LO
+    c = _EXPM1                                   # Horner, written out: a loop over the
+    q = ((((((c[11] * r + c[10]) * r + c[9]) * r + c[8]) * r + c[7]) * r + c[6]) * r   # tuple
+         + c[5]) * r + c[4]                      # would not vectorise
+    q = (((q * r + c[3]) * r + c[2]) * r + c[1]) * r + c[0]
+    pm1 = r + (r * r) * q                        # expm1(r)
+    n = _bits(t) - _bits(_SHIFT)                 # nf as an integer, -1077 <= n <= 1025
+    n1 = ((n + 2048) >> 1) - 1024
+    s1, s2 = _float((n1 + 1023) << 52), _float((n - n1 + 1023) << 52)
+    e = ((1.0 + pm1) * s1) * s2
+    s = s1 * s2
+    em1 = e - 1.0 if nf > 52.0 else s * pm1 + (s - 1.0)
+    if x != x:
+        return x, x
+    return e, em1
+
+
+@numba.njit(**INLINE)
+def _log1p(y):
+    """``log(1 + y)`` for ``y >= 0`` within 2 ulp (NaN for NaN), vectorising as
+    :func:`_exp_expm1`: ``u = 1 + y`` rounded, its rounding error ``c`` exactly (two-sum),
+    ``u = 2^k m`` with ``m`` in [sqrt(1/2), sqrt(2)) read from its bits, ``f = m - 1 + c / 2^k``
+    and ``log(1 + f) = 2 atanh(f / (2 + f))`` by its series."""
+    u = 1.0 + y
+    bb = u - 1.0
+    c = (1.0 - (u - bb)) + (y - bb)
+    ub = _bits(u)
+    k = (ub - _SQRT_HALF_BITS) >> 52
+    m = _float(ub - (k << 52))
+    f = (m - 1.0) + c * _float((1023 - k) << 52)
+    s = f / (2.0 + f)
+    z = s * s
+    a = _ATANH
+    rs = (((((a[10] * z + a[9]) * z + a[8]) * z + a[7]) * z + a[6]) * z + a[5]) * z + a[4]
+    rs = (((rs * z + a[3]) * z + a[2]) * z + a[1]) * z + a[0]
+    kf = float(k)
+    out = kf * _LN2_HI + ((f - s * (f - rs * z)) + kf * _LN2_LO)
+    return y if y == math.inf else out
+
+
+@numba.njit(**INLINE)
+def _tanh(z):
+    """tanh and its derivative as torch's backward takes it (1 - tanh^2), from
+    ``expm1(-2|z|)`` (accurate near 0, where ``1 - 2 / (exp(2z) + 1)`` cancels)."""
+    em1 = _exp_expm1(-2.0 * abs(z))[1]
+    t = -em1 / (2.0 + em1)
+    t = -t if z < 0.0 else t
+    return t, 1.0 - t * t
+
+
+@numba.njit(**INLINE)
+def _sigmoid(z):
+    s = 1.0 / (1.0 + _exp_expm1(-z)[0])
+    return s, (1.0 - s) * s
+
+
+@numba.njit(**INLINE)
+def _elu(z):
+    """ELU (torch's expm1) and its derivative (torch's exp) from one polynomial."""
+    e, em1 = _exp_expm1(z)
+    return (z if z > 0.0 else em1), (1.0 if z > 0.0 else e)
+
+
+@numba.njit(**INLINE)
+def _softplus(z):
+    """torch's softplus ``log1p(exp(z))`` (z above its threshold 20) and its derivative
+    ``e / (e + 1)``."""
+    e = _exp_expm1(z)[0]
+    a, d = _log1p(e), e / (e + 1.0)              # both computed, then chosen: no branch
+    return (z if z > 20.0 else a), (1.0 if z > 20.0 else d)
+
+
+@numba.njit(**VECTOR)
+def _activate(code, o, dz, bias, train):
+    """``o = act(o + bias)`` in place on an (n, width) block, with ``train`` the derivative
+    (as torch's backward computes it) into ``dz``. One loop per activation, over a
+    row's contiguous outputs, with no libm call in it: it vectorises."""
+    n, b = o.shape
+    for r in range(n):
+        orow, drow = o[r], dz[r]                 # (views: no index arithmetic in the loops)
+        if code == 1:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _tanh(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _tanh(orow[j] + bias[j])[0]
+        elif code == 2:
+            for j in range(b):                  # as torch's: NaN stays NaN, its slope 1
+                z = orow[j] + bias[j]
+                orow[j] = 0.0 if z <= 0.0 else z
+                if train:
+                    drow[j] = 0.0 if z <= 0.0 else 1.0
+        elif code == 3:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _sigmoid(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _sigmoid(orow[j] + bias[j])[0]
+        elif code == 4:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _elu(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _elu(orow[j] + bias[j])[0]
+        elif code == 5:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _softplus(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _softplus(orow[j] + bias[j])[0]
+        else:
+            for j in range(b):
+                orow[j] = orow[j] + bias[j]
+                if train:
+                    drow[j] = 1.0
 
 
 @numba.njit(**JIT)
@@ -176,13 +293,7 @@ def _forward(p, sizes, woffs, aoffs, acts, x, rows, der, out, train):
         w = p[w0:w0 + a * b].reshape(a, b)
         bias = p[w0 + a * b:w0 + a * b + b]
         _matmul(xin, w, o)
-        for r in range(n):
-            for j in range(b):
-                z = o[r, j] + bias[j]
-                if train:
-                    o[r, j], dz[r, j] = _act_der(code, z)
-                else:
-                    o[r, j] = _act(code, z)
+        _activate(code, o, dz, bias, train)
 
 
 @numba.njit(**JIT)

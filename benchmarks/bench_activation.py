@@ -6,7 +6,7 @@ pre-activations, as every layer of every mini-batch does. The reference is the
 pass as the trainer had it before, one element at a time with libm's ``exp``
 and a ``log1p`` from libm's ``log`` (reproduced here); the two run interleaved in
 one process, the best of ``--repeats`` rounds of each kept, so that the ratio
-holds on a loaded machine. Also prints how far the two passes are apart in units
+holds on a loaded machine (CPU time of the thread, not wall time). Also prints how far the two passes are apart in units
 in the last place, and the load average::
 
     .venv/bin/python benchmarks/bench_activation.py [--rows 32] [--width 40] [--repeats 7]
@@ -94,9 +94,9 @@ def _new_calls(code, z, o, dz, bias, calls):
 def timed(f, code, z, bias, calls):
     """Seconds per pass of ``calls`` passes in one compiled loop (no Python call in the time)."""
     o, dz = z.copy(), np.empty_like(z)
-    t = time.perf_counter()
+    t = time.thread_time()
     f(code, z, o, dz, bias, calls)
-    return (time.perf_counter() - t) / calls, o, dz
+    return (time.thread_time() - t) / calls, o, dz
 
 
 def ulps(a, b):

@@ -85,15 +85,21 @@ _INV_LN2 = 1.4426950408889634
 _LN2_HI = 0.6931471803691238                # ln 2 in its leading 32 bits (n * _LN2_HI exact) ...
 _LN2_LO = 1.9082149292705877e-10            # ... and the rest
 _SQRT_HALF_BITS = 0x3FE6A09E667F3BCD        # the bits of sqrt(1/2)
-_EXPM1 = tuple(1.0 / math.factorial(k) for k in range(2, 14))    # expm1(r) = r + r^2/2! + .. + r^13/13!
-_ATANH = tuple(2.0 / (2 * j + 1) for j in range(1, 12))          # log(1+f) = 2s + s (2s^2/3 + 2s^4/5 ..)
+# Chebyshev fits (mpmath.chebyfit, 200 bits), near minimax: (expm1(r) - r) / r^2 on
+# |r| <= 1.001 ln2/2 to 1.4e-18 by degree 10, and (log((1+s)/(1-s)) - 2s) / s^3 in z = s^2 on
+# 0 <= z <= 1.001 (3 - 2 sqrt 2)^2 to 3e-16 by degree 6 (4.6e-18 of the log)
+_EXPM1 = (0.5, 0.1666666666666667, 0.04166666666666667, 0.008333333333326084, 0.0013888888888883711,
+          0.0001984126987500228, 2.480158732567746e-05, 2.755725517000089e-06, 2.755727347871858e-07,
+          2.5105312729622103e-08, 2.09147553258932e-09)
+_ATANH = (0.666666666666667, 0.3999999999989889, 0.28571428626253836, 0.22222211089379496,
+          0.1818289243253687, 0.15331611722055008, 0.14617807153417325)
 
 
 @numba.njit(**INLINE)
 def _exp_expm1(x):
     """``exp(x)`` and ``expm1(x)`` from one polynomial, each within 1 ulp (2 ulp near
     underflow, where exp rounds twice): ``x = n ln 2 + r`` with ``|r| <= ln 2 / 2``,
-    ``expm1(r)`` by its Taylor series to r^13 (truncation 1e-17 relative), ``2^n`` built
+    ``expm1(r) = r + r^2 q(r)`` with a fitted polynomial ``q`` of degree 10, ``2^n`` built
     from its bits in two halves (so that exp overflows to inf and underflows through
     the subnormals to 0 as libm's). NaN gives NaN. No libm call and no branch: a loop
     over these vectorises (4 lanes on AVX2), some 5x faster than libm's exp."""
@@ -103,11 +109,12 @@ def _exp_expm1(x):
     t = xs * _INV_LN2 + _SHIFT
     nf = t - _SHIFT
     r = (xs - nf * _LN2_HI) - nf * _LN2_LO
-    c = _EXPM1                                   # Horner, written out: a loop over the
-    q = ((((((c[11] * r + c[10]) * r + c[9]) * r + c[8]) * r + c[7]) * r + c[6]) * r   # tuple
-         + c[5]) * r + c[4]                      # would not vectorise
-    q = (((q * r + c[3]) * r + c[2]) * r + c[1]) * r + c[0]
-    pm1 = r + (r * r) * q                        # expm1(r)
+    c = _EXPM1                                   # Estrin's scheme: a short dependency chain
+    r2 = r * r
+    r4 = r2 * r2
+    q = ((c[0] + c[1] * r) + (c[2] + c[3] * r) * r2) + ((c[4] + c[5] * r) + (c[6] + c[7] * r) * r2) * r4 \
+        + ((c[8] + c[9] * r) + c[10] * r2) * (r4 * r4)
+    pm1 = r + r2 * q                             # expm1(r)
     n = _bits(t) - _bits(_SHIFT)                 # nf as an integer, -1077 <= n <= 1025
     n1 = ((n + 2048) >> 1) - 1024
     s1, s2 = _float((n1 + 1023) << 52), _float((n - n1 + 1023) << 52)
@@ -124,7 +131,8 @@ def _log1p(y):
     """``log(1 + y)`` for ``y >= 0`` within 2 ulp (NaN for NaN), vectorising as
     :func:`_exp_expm1`: ``u = 1 + y`` rounded, its rounding error ``c`` exactly (two-sum),
     ``u = 2^k m`` with ``m`` in [sqrt(1/2), sqrt(2)) read from its bits, ``f = m - 1 + c / 2^k``
-    and ``log(1 + f) = 2 atanh(f / (2 + f))`` by its series."""
+    and ``log(1 + f) = 2 atanh(s)``, ``s = f / (2 + f)``, as ``2s + s^3`` times a fitted
+    polynomial in ``s^2``."""
     u = 1.0 + y
     bb = u - 1.0
     c = (1.0 - (u - bb)) + (y - bb)
@@ -134,9 +142,8 @@ def _log1p(y):
     f = (m - 1.0) + c * _float((1023 - k) << 52)
     s = f / (2.0 + f)
     z = s * s
-    a = _ATANH
-    rs = (((((a[10] * z + a[9]) * z + a[8]) * z + a[7]) * z + a[6]) * z + a[5]) * z + a[4]
-    rs = (((rs * z + a[3]) * z + a[2]) * z + a[1]) * z + a[0]
+    a, z2 = _ATANH, z * z
+    rs = ((a[0] + a[1] * z) + (a[2] + a[3] * z) * z2) + ((a[4] + a[5] * z) + a[6] * z2) * (z2 * z2)
     kf = float(k)
     out = kf * _LN2_HI + ((f - s * (f - rs * z)) + kf * _LN2_LO)
     return y if y == math.inf else out

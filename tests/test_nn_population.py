@@ -1,6 +1,8 @@
 """The compiled population trainer against the per-network torch trainer it reproduces."""
+import numba
 import numpy as np
 import pytest
+import torch
 
 from robocal import nn as N
 from robocal.nn import population as P
@@ -99,3 +101,56 @@ def test_bad_input_names_the_argument(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         P.train_population(**args)
+
+
+@numba.njit(error_model="numpy", fastmath={"contract"})
+def _exp_log1p(x, y):
+    e, em1, lg = np.empty_like(x), np.empty_like(x), np.empty_like(y)
+    for i in range(x.shape[0]):
+        e[i], em1[i] = P._exp_expm1(x[i])
+    for i in range(y.shape[0]):
+        lg[i] = P._log1p(y[i])
+    return e, em1, lg
+
+
+def _ulps(a, b):
+    """|a - b| in units of the spacing of doubles at b (0 where both are equal or NaN)."""
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    return np.where(same, 0.0, np.abs(a - b) / np.spacing(np.abs(np.where(same, 1.0, b))))
+
+
+def test_inline_exp_expm1_log1p_keep_libms_numbers_and_limits():
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.uniform(-40.0, 40.0, 4000), rng.uniform(-1e-3, 1e-3, 500),
+                        rng.uniform(-745.0, 709.7, 500), rng.uniform(-745.1, -708.4, 200)])
+    y = np.concatenate([np.exp(rng.uniform(-60.0, 20.0, 4000)), rng.uniform(0.0, 1.0, 500)])
+    e, em1, lg = _exp_log1p(x, y)
+    assert _ulps(e, np.exp(x)).max() <= 2 and _ulps(em1, np.expm1(x)).max() <= 3
+    assert _ulps(lg, np.log1p(y)).max() <= 3
+    edge = np.array([np.nan, np.inf, -np.inf, 709.78, 709.79, -745.13, -745.14, 0.0])
+    e, em1, lg = _exp_log1p(edge, np.array([np.nan, np.inf, 0.0, 1e-310]))
+    with np.errstate(over="ignore"):                          # overflow and underflow where libm's are
+        np.testing.assert_array_equal(e, np.exp(edge))
+        np.testing.assert_array_equal(em1, np.expm1(edge))
+    np.testing.assert_array_equal(lg, [np.nan, np.inf, 0.0, 1e-310])
+
+
+@pytest.mark.parametrize("name", list(P.ACT_CODES))
+def test_activation_pass_gives_torchs_values_and_slopes(name):
+    rng = np.random.default_rng(5)
+    z = np.concatenate([rng.normal(0.0, 4.0, 1200), rng.normal(0.0, 1e-5, 60), [30.0, -30.0, 800.0, -800.0]])
+    z = z.reshape(4, -1)
+    bias = rng.normal(0.0, 0.1, z.shape[1])
+    o, dz = z.copy(), np.empty_like(z)
+    P._activate(P.ACT_CODES[name], o, dz, bias, True)
+    t = torch.tensor(z + bias, requires_grad=True)
+    f = {"linear": lambda u: u, "tanh": torch.tanh, "relu": torch.relu, "sigmoid": torch.sigmoid,
+         "elu": torch.nn.functional.elu, "softplus": torch.nn.functional.softplus}[name]
+    f(t).sum().backward()
+    assert _ulps(o, f(t).detach().numpy()).max() <= 3
+    # a slope near saturation (1 - tanh^2, (1 - s) s) is a difference of rounded numbers:
+    # within a few ulp of 1, as torch's own slope is
+    np.testing.assert_allclose(dz, t.grad.numpy(), rtol=1e-15, atol=1e-15)
+    nan = np.full((1, 3), np.nan)
+    P._activate(P.ACT_CODES[name], nan, np.empty_like(nan), np.zeros(3), True)
+    assert np.isnan(nan).all()                                   # a diverged training shows

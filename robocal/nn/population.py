@@ -8,11 +8,12 @@ pass, optimizer (Adam, AdamW, SGD, RMSprop with torch's defaults), staircase
 learning-rate decay with its floor, and the same stopping rule (holdout
 plateau with ``patience`` and ``min_delta``, the best weights restored, a
 non-finite loss ends the training as "diverged"). Only the summation order of
-the small matrix products differs from torch's, and softplus takes its
-``log1p`` as ``log(u) * x / (u - 1)`` (within 2 units in the last place of
-libm's), so a network ends within round-off of its torch twin (relative 1e-12
-or closer on most networks of a search, and at the same epoch; a ReLU network,
-whose kinks amplify round-off, can end some 1e-5 apart, at the same stop).
+the small matrix products differs from torch's, and the activations take
+``exp``, ``expm1`` and ``log1p`` from inline polynomials (within 2 units in the
+last place of libm's, with libm's overflow, underflow and NaN), so a network
+ends within round-off of its torch twin (relative 1e-12 or closer on most
+networks of a search, and at the same epoch; a ReLU network, whose kinks
+amplify round-off, can end some 1e-5 apart, at the same stop).
 
 The epochs run in a numba kernel that releases the GIL, one network per call,
 and a thread pool of ``num_threads`` runs the networks side by side, the
@@ -22,11 +23,13 @@ independent of the others and of the threads, so the results do not depend on
 larger ones with BLAS in blocks of rows small enough that OpenBLAS keeps them on
 the calling thread: its own threads, spinning beside the trainer's, would
 oversubscribe the cores. The activation and its derivative come from one pass
-(one exp). What the kernel does not cover (``"lbfgs"``, ``dtype="float32"``)
+over a layer's outputs, one exp for both, in loops without a libm call, which
+vectorise (AVX2). What the kernel does not cover (``"lbfgs"``, ``dtype="float32"``)
 trains with :func:`robocal.train_network`. The per-network torch trainer stays
 the reference and the trainer of single networks; on the population of a
 search this one is some 20-40x faster. A late search's networks (one softplus
-layer of some 40 neurons, batch 32) spend most of their time in exp and log.
+layer of some 40 neurons, batch 32) spent most of their time in libm's exp and
+log; the vectorised pass takes some 1.7x less (``benchmarks/bench_activation.py``).
 """
 from __future__ import annotations
 
@@ -102,7 +105,7 @@ def _exp_expm1(x):
     ``expm1(r) = r + r^2 q(r)`` with a fitted polynomial ``q`` of degree 10, ``2^n`` built
     from its bits in two halves (so that exp overflows to inf and underflows through
     the subnormals to 0 as libm's). NaN gives NaN. No libm call and no branch: a loop
-    over these vectorises (4 lanes on AVX2), some 5x faster than libm's exp."""
+    over these vectorises (4 lanes on AVX2)."""
     xs = -746.0 if x < -746.0 else x             # exp(-746) rounds to 0, exp(710) to inf
     xs = 710.0 if xs > 710.0 else xs
     xs = xs if xs == xs else 0.0                 # NaN: a harmless argument, the NaN put back below
@@ -228,6 +231,14 @@ def _activate(code, o, dz, bias, train):
                 orow[j] = orow[j] + bias[j]
                 if train:
                     drow[j] = 1.0
+
+
+@numba.njit(**JIT)
+def _copy(src, dst, n):
+    """``dst[:n] = src[:n]`` as a loop (numba's slice assignment, which allows for
+    overlap, costs some 30x more on these short arrays)."""
+    for i in range(n):
+        dst[i] = src[i]
 
 
 @numba.njit(**JIT)
@@ -372,7 +383,7 @@ def _step(p, g, m, v, wt, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, r
             for r in range(n):
                 for k in range(a):
                     pv[r, k] *= dzi[r, k]
-            delta[:n * a] = prev[:n * a]
+            _copy(prev, delta, n * a)
     if opt == 0:                                   # SGD
         for i in range(p.shape[0]):
             p[i] -= lr * g[i]
@@ -446,7 +457,7 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
             break
         if score < best * (1.0 - min_delta) or not have_best:
             best, best_epoch, wait, have_best = score, epoch, 0, True
-            best_p[:] = p
+            _copy(p, best_p, p.shape[0])
         elif held.shape[0]:
             wait += 1
             if wait >= patience:
@@ -455,7 +466,7 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
     if held.shape[0] == 0 and reason != 3:
         best_epoch = run - 1
     elif have_best:
-        p[:] = best_p
+        _copy(best_p, p, p.shape[0])
     if not full and held.shape[0] and best_epoch >= 0:
         hist[1, best_epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, der, out, yscale,
                                    ylow, fr0, False)

@@ -127,7 +127,8 @@ def main():
             new.append(t_new)
         print(f"{name:9s}: libm pass {1e6 * min(old):7.2f} us, vectorised {1e6 * min(new):7.2f} us, "
               f"x{min(old) / min(new):5.2f}; apart by {ulps(o_new, o_old):.0f} ulp (value), "
-              f"{ulps(d_new, d_old):.0f} ulp (derivative)")
+              f"{ulps(d_new, d_old):.0f} ulp / {np.max(np.abs(d_new - d_old)):.0e} (derivative: "
+              f"near saturation a difference of rounded numbers)")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

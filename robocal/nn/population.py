@@ -8,11 +8,12 @@ pass, optimizer (Adam, AdamW, SGD, RMSprop with torch's defaults), staircase
 learning-rate decay with its floor, and the same stopping rule (holdout
 plateau with ``patience`` and ``min_delta``, the best weights restored, a
 non-finite loss ends the training as "diverged"). Only the summation order of
-the small matrix products differs from torch's, and softplus takes its
-``log1p`` as ``log(u) * x / (u - 1)`` (within 2 units in the last place of
-libm's), so a network ends within round-off of its torch twin (relative 1e-12
-or closer on most networks of a search, and at the same epoch; a ReLU network,
-whose kinks amplify round-off, can end some 1e-5 apart, at the same stop).
+the small matrix products differs from torch's, and the activations take
+``exp``, ``expm1`` and ``log1p`` from inline polynomials (within 2 units in the
+last place of libm's, with libm's overflow, underflow and NaN), so a network
+ends within round-off of its torch twin (relative 1e-12 or closer on most
+networks of a search, and at the same epoch; a ReLU network, whose kinks
+amplify round-off, can end some 1e-5 apart, at the same stop).
 
 The epochs run in a numba kernel that releases the GIL, one network per call,
 and a thread pool of ``num_threads`` runs the networks side by side, the
@@ -22,11 +23,13 @@ independent of the others and of the threads, so the results do not depend on
 larger ones with BLAS in blocks of rows small enough that OpenBLAS keeps them on
 the calling thread: its own threads, spinning beside the trainer's, would
 oversubscribe the cores. The activation and its derivative come from one pass
-(one exp). What the kernel does not cover (``"lbfgs"``, ``dtype="float32"``)
+over a layer's outputs, one exp for both, in loops without a libm call, which
+vectorise (AVX2). What the kernel does not cover (``"lbfgs"``, ``dtype="float32"``)
 trains with :func:`robocal.train_network`. The per-network torch trainer stays
 the reference and the trainer of single networks; on the population of a
 search this one is some 20-40x faster. A late search's networks (one softplus
-layer of some 40 neurons, batch 32) spend most of their time in exp and log.
+layer of some 40 neurons, batch 32) spent most of their time in libm's exp and
+log; the vectorised pass takes some 1.7x less (``benchmarks/bench_activation.py``).
 """
 from __future__ import annotations
 
@@ -38,6 +41,9 @@ from types import MappingProxyType
 import numba
 import numpy as np
 import torch
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 from . import mlp as N
 
@@ -49,6 +55,11 @@ LOSS_CODES = MappingProxyType({"mae": 0, "mse": 1, "huber": 2})
 OPT_CODES = MappingProxyType({"sgd": 0, "adam": 1, "adamw": 2, "rmsprop": 3})
 REASONS = ("plateau", "max_epochs", "no_holdout", "diverged")
 JIT = MappingProxyType({"cache": True, "nogil": True, "fastmath": False})
+# the activation pass: no zero-division checks (numpy's error model: inf / NaN, which no
+# division there can give) and fused multiply-adds, so that its loops vectorise; no other
+# fast-math flag (NaN and inf keep their meaning: they mark a diverged training)
+VECTOR = MappingProxyType({**JIT, "error_model": "numpy", "fastmath": {"contract"}})
+INLINE = MappingProxyType({**VECTOR, "inline": "always"})
 
 
 def compiled(config: N.NetworkConfig) -> bool:
@@ -56,54 +67,178 @@ def compiled(config: N.NetworkConfig) -> bool:
     return config.optimizer in OPT_CODES and config.dtype == "float64"
 
 
-@numba.njit(**JIT)
-def _log1p(x):
-    """``log(1 + x)`` for ``x >= 0`` within a few units in the last place: ``log(u)``
-    of the rounded ``u = 1 + x``, scaled by ``x / (u - 1)`` for the rounding of
-    ``u``. Half the time of libm's ``log1p``, which dominates a softplus network."""
-    u = 1.0 + x
-    if u == 1.0:
-        return x
-    return math.log(u) * (x / (u - 1.0))
+@intrinsic
+def _bits(typingctx, x):
+    """The bits of a float64 as an int64 (a bitcast, which vectorises)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _float(typingctx, i):
+    """The float64 whose bits are the int64 ``i``."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.int64), codegen
+
+
+_SHIFT = 6755399441055744.0                 # 1.5 * 2^52: x + _SHIFT rounds x to an integer
+_INV_LN2 = 1.4426950408889634
+_LN2_HI = 0.6931471803691238                # ln 2 in its leading 32 bits (n * _LN2_HI exact) ...
+_LN2_LO = 1.9082149292705877e-10            # ... and the rest
+_SQRT_HALF_BITS = 0x3FE6A09E667F3BCD        # the bits of sqrt(1/2)
+# Chebyshev fits (mpmath.chebyfit, 200 bits), near minimax: (expm1(r) - r) / r^2 on
+# |r| <= 1.001 ln2/2 to 1.4e-18 by degree 10, and (log((1+s)/(1-s)) - 2s) / s^3 in z = s^2 on
+# 0 <= z <= 1.001 (3 - 2 sqrt 2)^2 to 3e-16 by degree 6 (4.6e-18 of the log)
+_EXPM1 = (0.5, 0.1666666666666667, 0.04166666666666667, 0.008333333333326084, 0.0013888888888883711,
+          0.0001984126987500228, 2.480158732567746e-05, 2.755725517000089e-06, 2.755727347871858e-07,
+          2.5105312729622103e-08, 2.09147553258932e-09)
+_ATANH = (0.666666666666667, 0.3999999999989889, 0.28571428626253836, 0.22222211089379496,
+          0.1818289243253687, 0.15331611722055008, 0.14617807153417325)
+
+
+@numba.njit(**INLINE)
+def _exp_expm1(x):
+    """``exp(x)`` and ``expm1(x)`` from one polynomial, each within 1 ulp (2 ulp near
+    underflow, where exp rounds twice): ``x = n ln 2 + r`` with ``|r| <= ln 2 / 2``,
+    ``expm1(r) = r + r^2 q(r)`` with a fitted polynomial ``q`` of degree 10, ``2^n`` built
+    from its bits in two halves (so that exp overflows to inf and underflows through
+    the subnormals to 0 as libm's). NaN gives NaN. No libm call and no branch: a loop
+    over these vectorises (4 lanes on AVX2)."""
+    xs = -746.0 if x < -746.0 else x             # exp(-746) rounds to 0, exp(710) to inf
+    xs = 710.0 if xs > 710.0 else xs
+    xs = xs if xs == xs else 0.0                 # NaN: a harmless argument, the NaN put back below
+    t = xs * _INV_LN2 + _SHIFT
+    nf = t - _SHIFT
+    r = (xs - nf * _LN2_HI) - nf * _LN2_LO
+    c = _EXPM1                                   # Estrin's scheme: a short dependency chain
+    r2 = r * r
+    r4 = r2 * r2
+    q = ((c[0] + c[1] * r) + (c[2] + c[3] * r) * r2) + ((c[4] + c[5] * r) + (c[6] + c[7] * r) * r2) * r4 \
+        + ((c[8] + c[9] * r) + c[10] * r2) * (r4 * r4)
+    pm1 = r + r2 * q                             # expm1(r)
+    n = _bits(t) - _bits(_SHIFT)                 # nf as an integer, -1077 <= n <= 1025
+    n1 = ((n + 2048) >> 1) - 1024
+    s1, s2 = _float((n1 + 1023) << 52), _float((n - n1 + 1023) << 52)
+    e = ((1.0 + pm1) * s1) * s2
+    s = s1 * s2
+    em1 = e - 1.0 if nf > 52.0 else s * pm1 + (s - 1.0)
+    if x != x:
+        return x, x
+    return e, em1
+
+
+@numba.njit(**INLINE)
+def _log1p(y):
+    """``log(1 + y)`` for ``y >= 0`` within 2 ulp (NaN for NaN), vectorising as
+    :func:`_exp_expm1`: ``u = 1 + y`` rounded, its rounding error ``c`` exactly (two-sum),
+    ``u = 2^k m`` with ``m`` in [sqrt(1/2), sqrt(2)) read from its bits, ``f = m - 1 + c / 2^k``
+    and ``log(1 + f) = 2 atanh(s)``, ``s = f / (2 + f)``, as ``2s + s^3`` times a fitted
+    polynomial in ``s^2``."""
+    u = 1.0 + y
+    bb = u - 1.0
+    c = (1.0 - (u - bb)) + (y - bb)
+    ub = _bits(u)
+    k = (ub - _SQRT_HALF_BITS) >> 52
+    m = _float(ub - (k << 52))
+    f = (m - 1.0) + c * _float((1023 - k) << 52)
+    s = f / (2.0 + f)
+    z = s * s
+    a, z2 = _ATANH, z * z
+    rs = ((a[0] + a[1] * z) + (a[2] + a[3] * z) * z2) + ((a[4] + a[5] * z) + a[6] * z2) * (z2 * z2)
+    kf = float(k)
+    out = kf * _LN2_HI + ((f - s * (f - rs * z)) + kf * _LN2_LO)
+    return y if y == math.inf else out
+
+
+@numba.njit(**INLINE)
+def _tanh(z):
+    """tanh and its derivative as torch's backward takes it (1 - tanh^2), from
+    ``expm1(-2|z|)`` (accurate near 0, where ``1 - 2 / (exp(2z) + 1)`` cancels)."""
+    em1 = _exp_expm1(-2.0 * abs(z))[1]
+    t = -em1 / (2.0 + em1)
+    t = -t if z < 0.0 else t
+    return t, 1.0 - t * t
+
+
+@numba.njit(**INLINE)
+def _sigmoid(z):
+    s = 1.0 / (1.0 + _exp_expm1(-z)[0])
+    return s, (1.0 - s) * s
+
+
+@numba.njit(**INLINE)
+def _elu(z):
+    """ELU (torch's expm1) and its derivative (torch's exp) from one polynomial."""
+    e, em1 = _exp_expm1(z)
+    return (z if z > 0.0 else em1), (1.0 if z > 0.0 else e)
+
+
+@numba.njit(**INLINE)
+def _softplus(z):
+    """torch's softplus ``log1p(exp(z))`` (z above its threshold 20) and its derivative
+    ``e / (e + 1)``."""
+    e = _exp_expm1(z)[0]
+    a, d = _log1p(e), e / (e + 1.0)              # both computed, then chosen: no branch
+    return (z if z > 20.0 else a), (1.0 if z > 20.0 else d)
+
+
+@numba.njit(**VECTOR)
+def _activate(code, o, dz, bias, train):
+    """``o = act(o + bias)`` in place on an (n, width) block, with ``train`` the derivative
+    (as torch's backward computes it) into ``dz``. One loop per activation, over a
+    row's contiguous outputs, with no libm call in it: it vectorises."""
+    n, b = o.shape
+    for r in range(n):
+        orow, drow = o[r], dz[r]                 # (views: no index arithmetic in the loops)
+        if code == 1:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _tanh(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _tanh(orow[j] + bias[j])[0]
+        elif code == 2:
+            for j in range(b):                  # as torch's: NaN stays NaN, its slope 1
+                z = orow[j] + bias[j]
+                orow[j] = 0.0 if z <= 0.0 else z
+                if train:
+                    drow[j] = 0.0 if z <= 0.0 else 1.0
+        elif code == 3:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _sigmoid(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _sigmoid(orow[j] + bias[j])[0]
+        elif code == 4:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _elu(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _elu(orow[j] + bias[j])[0]
+        elif code == 5:
+            if train:
+                for j in range(b):
+                    orow[j], drow[j] = _softplus(orow[j] + bias[j])
+            else:
+                for j in range(b):
+                    orow[j] = _softplus(orow[j] + bias[j])[0]
+        else:
+            for j in range(b):
+                orow[j] = orow[j] + bias[j]
+                if train:
+                    drow[j] = 1.0
 
 
 @numba.njit(**JIT)
-def _act(code, z):
-    if code == 1:          # one exp instead of libm's tanh (3x slower), within 1e-16 of it
-        if z > 20.0 or z < -20.0:
-            return 1.0 if z > 0.0 else -1.0
-        return 1.0 - 2.0 / (math.exp(2.0 * z) + 1.0)
-    if code == 2:
-        return z if z > 0.0 else 0.0
-    if code == 3:
-        return 1.0 / (1.0 + math.exp(-z))
-    if code == 4:
-        return z if z > 0.0 else math.exp(z) - 1.0
-    if code == 5:
-        return z if z > 20.0 else _log1p(math.exp(z))
-    return z
-
-
-@numba.njit(**JIT)
-def _act_der(code, z):
-    """Activation ``code`` at pre-activation ``z`` (as :func:`_act`) and its derivative
-    as torch's backward computes it, with one exp."""
-    if code == 1 or code == 3:
-        a = _act(code, z)
-        return a, (1.0 - a * a if code == 1 else (1.0 - a) * a)
-    if code == 2:
-        return (z, 1.0) if z > 0.0 else (0.0, 0.0)
-    if code == 4:
-        if z > 0.0:
-            return z, 1.0
-        e = math.exp(z)
-        return e - 1.0, e
-    if code == 5:
-        if z > 20.0:
-            return z, 1.0
-        e = math.exp(z)
-        return _log1p(e), e / (e + 1.0)
-    return z, 1.0
+def _copy(src, dst, n):
+    """``dst[:n] = src[:n]`` as a loop (numba's slice assignment, which allows for
+    overlap, costs some 30x more on these short arrays)."""
+    for i in range(n):
+        dst[i] = src[i]
 
 
 @numba.njit(**JIT)
@@ -176,13 +311,7 @@ def _forward(p, sizes, woffs, aoffs, acts, x, rows, der, out, train):
         w = p[w0:w0 + a * b].reshape(a, b)
         bias = p[w0 + a * b:w0 + a * b + b]
         _matmul(xin, w, o)
-        for r in range(n):
-            for j in range(b):
-                z = o[r, j] + bias[j]
-                if train:
-                    o[r, j], dz[r, j] = _act_der(code, z)
-                else:
-                    o[r, j] = _act(code, z)
+        _activate(code, o, dz, bias, train)
 
 
 @numba.njit(**JIT)
@@ -254,7 +383,7 @@ def _step(p, g, m, v, wt, sizes, woffs, aoffs, acts, loss, opt, lr, t, xz, yz, r
             for r in range(n):
                 for k in range(a):
                     pv[r, k] *= dzi[r, k]
-            delta[:n * a] = prev[:n * a]
+            _copy(prev, delta, n * a)
     if opt == 0:                                   # SGD
         for i in range(p.shape[0]):
             p[i] -= lr * g[i]
@@ -328,7 +457,7 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
             break
         if score < best * (1.0 - min_delta) or not have_best:
             best, best_epoch, wait, have_best = score, epoch, 0, True
-            best_p[:] = p
+            _copy(p, best_p, p.shape[0])
         elif held.shape[0]:
             wait += 1
             if wait >= patience:
@@ -337,7 +466,7 @@ def _train(p, sizes, acts, loss, opt, hyper, ints, xz, yz, fit, held, perms, ysc
     if held.shape[0] == 0 and reason != 3:
         best_epoch = run - 1
     elif have_best:
-        p[:] = best_p
+        _copy(best_p, p, p.shape[0])
     if not full and held.shape[0] and best_epoch >= 0:
         hist[1, best_epoch] = _mse(p, sizes, woffs, aoffs, acts, xz, yz, fit, der, out, yscale,
                                    ylow, fr0, False)

@@ -53,7 +53,7 @@ def test_paper_network_stops_with_train_and_test_errors(glued):
                 assert glued[f"{key}_late_gain"] <= cfg.min_delta
             else:
                 assert glued[f"{key}_epochs"] == glued[f"nn_{t}_cap"]
-                assert "cut by its cap" in glued["nn_stops_md"]
+                assert "cut by its cap" in glued["nn_stops_text"]
             for k in ("train", "val", "test"):
                 assert finite(glued[f"{key}_{k}"]) and glued[f"{key}_{k}"] > 0
             assert glued[f"{key}_mse_axis"] == pytest.approx(glued[f"{key}_test"] ** 2 / 3)

@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from IPython.display import Markdown
 
 import robocal
 from robocal import paper
@@ -289,7 +290,8 @@ def paper_networks(s: Setup, configs: dict, seed: int, progress: bool = True) ->
         n = min(len(a), len(b))
         below.append(float(np.mean(b[:n, 2] < a[:n, 2])))
     values["nn_lbfgs_below_adam"] = min(below)
-    values["nn_stops_md"] = stops_md(runs, configs)
+    values["nn_stops_text"] = stops_md(runs, configs)
+    values["nn_stops_md"] = Markdown(values["nn_stops_text"])
     return PaperNetworks(s, configs, runs, values)
 
 

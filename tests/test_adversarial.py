@@ -166,6 +166,7 @@ CASES = {
     "evolve_paper": [("generations", lambda: robocal.ga.evolve_paper(lambda p: p.sum(1), 2,
                                                                   generations=-3))],
     "figure_png": [("fig", lambda: support_widgets.figure_png("not a figure"))],
+    "with_text": [("png", lambda: support_widgets.with_text(b"not a png", {"k": "v"}))],
     "figure_widget": [("draw", lambda: support_widgets.figure_widget("not callable"))],
     "fit_de": [("maxiter", lambda: robocal.calibration.fit_de(_problem(), maxiter=0))],
     "fit_ga": [("population", lambda: robocal.calibration.fit_ga(_problem(), population=1))],
@@ -224,6 +225,7 @@ CASES = {
                    ("shape", lambda: robocal.parallel.task_seeds(0, -3))],
     "density_study": [("train_sets", lambda: density.density_study([], [], [], sizes=[1],
                                                                    rng=0))],
+    "retrain": [("train_sets", lambda: density.retrain([], [], [], [1], (0, 0, 0), rng=0))],
     # studies on measured data (chapter 7b)
     "pose_density_study": [("sizes", lambda: real_data.pose_density_study(
                                ROBOT, Q, POS, sizes=[-5], test=np.arange(20, 30))),

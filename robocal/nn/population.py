@@ -58,8 +58,8 @@ JIT = MappingProxyType({"cache": True, "nogil": True, "fastmath": False})
 # the activation pass: no zero-division checks (numpy's error model: inf / NaN, which no
 # division there can give) and fused multiply-adds, so that its loops vectorise; no other
 # fast-math flag (NaN and inf keep their meaning: they mark a diverged training)
-VECTOR = MappingProxyType({**JIT, "error_model": "numpy", "fastmath": {"contract"}})
-INLINE = MappingProxyType({**VECTOR, "inline": "always"})
+_VECTOR = MappingProxyType({**JIT, "error_model": "numpy", "fastmath": {"contract"}})
+_INLINE = MappingProxyType({**_VECTOR, "inline": "always"})
 
 
 def compiled(config: N.NetworkConfig) -> bool:
@@ -98,7 +98,7 @@ _ATANH = (0.666666666666667, 0.3999999999989889, 0.28571428626253836, 0.22222211
           0.1818289243253687, 0.15331611722055008, 0.14617807153417325)
 
 
-@numba.njit(**INLINE)
+@numba.njit(**_INLINE)
 def _exp_expm1(x):
     """``exp(x)`` and ``expm1(x)`` from one polynomial, each within 1 ulp (2 ulp near
     underflow, where exp rounds twice): ``x = n ln 2 + r`` with ``|r| <= ln 2 / 2``,
@@ -129,7 +129,7 @@ def _exp_expm1(x):
     return e, em1
 
 
-@numba.njit(**INLINE)
+@numba.njit(**_INLINE)
 def _log1p(y):
     """``log(1 + y)`` for ``y >= 0`` within 2 ulp (NaN for NaN), vectorising as
     :func:`_exp_expm1`: ``u = 1 + y`` rounded, its rounding error ``c`` exactly (two-sum),
@@ -152,7 +152,7 @@ def _log1p(y):
     return y if y == math.inf else out
 
 
-@numba.njit(**INLINE)
+@numba.njit(**_INLINE)
 def _tanh(z):
     """tanh and its derivative as torch's backward takes it (1 - tanh^2), from
     ``expm1(-2|z|)`` (accurate near 0, where ``1 - 2 / (exp(2z) + 1)`` cancels)."""
@@ -162,20 +162,20 @@ def _tanh(z):
     return t, 1.0 - t * t
 
 
-@numba.njit(**INLINE)
+@numba.njit(**_INLINE)
 def _sigmoid(z):
     s = 1.0 / (1.0 + _exp_expm1(-z)[0])
     return s, (1.0 - s) * s
 
 
-@numba.njit(**INLINE)
+@numba.njit(**_INLINE)
 def _elu(z):
     """ELU (torch's expm1) and its derivative (torch's exp) from one polynomial."""
     e, em1 = _exp_expm1(z)
     return (z if z > 0.0 else em1), (1.0 if z > 0.0 else e)
 
 
-@numba.njit(**INLINE)
+@numba.njit(**_INLINE)
 def _softplus(z):
     """torch's softplus ``log1p(exp(z))`` (z above its threshold 20) and its derivative
     ``e / (e + 1)``."""
@@ -184,7 +184,7 @@ def _softplus(z):
     return (z if z > 20.0 else a), (1.0 if z > 20.0 else d)
 
 
-@numba.njit(**VECTOR)
+@numba.njit(**_VECTOR)
 def _activate(code, o, dz, bias, train):
     """``o = act(o + bias)`` in place on an (n, width) block, with ``train`` the derivative
     (as torch's backward computes it) into ``dz``. One loop per activation, over a

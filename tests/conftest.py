@@ -50,8 +50,9 @@ def pytest_unconfigure(config):
 HEAVIEST_FIRST = (
     "test_nb_04_network_robot.py",
     "test_nb_01_planar.py",
-    "test_nb_10_appendix.py",         # executes chapter 2 too (its recompute check)
     "test_nb_06_data_density.py",
+    "test_nb_10_appendix.py",         # reads chapters 2 and 6 too (its recompute check): after 06,
+                                      # so that the other worker does not wait on 06's execution
     "test_nb_03_ga_calibration.py",
     "test_nb_07_real_ur10.py",
     "test_nb_08_beyond_the_paper.py",
